@@ -1,0 +1,21 @@
+"""Exceptions shared by every holefill package; each package roots its own errors here."""
+
+from __future__ import annotations
+
+__all__ = ["CloudFormatError", "ConfigError", "HolefillError", "MessageError"]
+
+
+class HolefillError(Exception):
+    """Root of every error holefill raises on purpose; the CLI reports it and exits 2."""
+
+
+class CloudFormatError(HolefillError):
+    """A point cloud file is missing, unreadable or malformed; the message names the file."""
+
+
+class MessageError(HolefillError):
+    """A ROS message cannot be converted (wrong fields, sizes or types)."""
+
+
+class ConfigError(HolefillError, ValueError):
+    """A configuration value, YAML file or ``--set key=value`` override is invalid."""

@@ -1,0 +1,1 @@
+"""Scan area planning: per hole a RANSAC plane, bounding rectangle split to the sensor footprint, the region satisfying d_min, d_max and incidence, sampled into visible, reachable viewpoint clusters.."""

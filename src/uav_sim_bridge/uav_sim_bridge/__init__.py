@@ -1,0 +1,1 @@
+"""Simulation and flight: procedural building scenes, the TLS survey simulator and ground truth, a PX4-style SITL with onboard LiDAR, collision-free trajectories, the MAVLink bridge, MCAP recording and hole-filling evaluation.."""

@@ -1,0 +1,1 @@
+"""Hole-filling evaluation of recordings, the closed loop and the demo."""

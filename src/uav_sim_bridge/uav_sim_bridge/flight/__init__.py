@@ -1,0 +1,1 @@
+"""Collision-free paths, time-parametrized trajectories, the MAVLink bridge and MCAP recording."""
