@@ -1,0 +1,317 @@
+"""Numba local search for the GTSP over a node sequence ``t`` (one node per cluster).
+
+Neighbourhoods follow Gutin and Karapetyan (2010, "A memetic algorithm for the generalized
+traveling salesman problem", section 4): 2-opt, cluster insertion with vertex re-selection,
+Or-opt of segments of two and three clusters, and cluster optimization (CO): the optimal node
+per cluster for a fixed cluster order by a shortest path through the layered graph (eq. 3).
+Asymmetric costs are handled exactly through prefix sums of forward and backward edge costs.
+
+Every kernel takes the cost as ``(D, X, zin)``: ``D`` an n x n matrix, or empty with ``X`` the
+node coordinates (Euclidean cost computed on the fly, nodes past ``X`` are zero-cost dummies and
+edges into node ``zin`` are free: an open tour).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+__all__ = [
+    "cluster_optimize",
+    "edge_cost",
+    "insertion_pass",
+    "local_search",
+    "or_opt_pass",
+    "sequence_cost",
+    "two_opt_pass",
+]
+
+
+@njit(cache=True)
+def edge_cost(D, X, zin, i, j):  # type: ignore[no-untyped-def]
+    """Cost of the edge from node i to node j."""
+    if D.shape[0] > 0:
+        return D[i, j]
+    if j == zin:
+        return 0.0
+    n = X.shape[0]
+    if i >= n or j >= n:
+        return 0.0
+    s = 0.0
+    for k in range(X.shape[1]):
+        d = X[i, k] - X[j, k]
+        s += d * d
+    return np.sqrt(s)
+
+
+@njit(cache=True)
+def sequence_cost(D, X, zin, t):  # type: ignore[no-untyped-def]
+    """Length of the closed tour through ``t``."""
+    m = t.size
+    total = 0.0
+    for k in range(m):
+        total += edge_cost(D, X, zin, t[k], t[(k + 1) % m])
+    return total
+
+
+@njit(cache=True)
+def _prefix(D, X, zin, t, fwd, bwd):  # type: ignore[no-untyped-def]
+    """fwd[k] = cost of t[0] -> ... -> t[k]; bwd[k] = cost of the reverse walk t[k] -> ... -> t[0]."""
+    fwd[0] = 0.0
+    bwd[0] = 0.0
+    for k in range(1, t.size):
+        fwd[k] = fwd[k - 1] + edge_cost(D, X, zin, t[k - 1], t[k])
+        bwd[k] = bwd[k - 1] + edge_cost(D, X, zin, t[k], t[k - 1])
+
+
+@njit(cache=True)
+def two_opt_pass(D, X, zin, t, eps):  # type: ignore[no-untyped-def]
+    """First-improvement 2-opt (segment reversal) until no move gains; returns whether any did."""
+    m = t.size
+    if m < 3:
+        return False
+    fwd = np.empty(m)
+    bwd = np.empty(m)
+    _prefix(D, X, zin, t, fwd, bwd)
+    improved = False
+    moved = True
+    while moved:
+        moved = False
+        for i in range(m - 1):
+            a = t[i]
+            a2 = t[i + 1]
+            c_a = edge_cost(D, X, zin, a, a2)
+            for j in range(i + 2, m):
+                b = t[j]
+                b2 = t[(j + 1) % m]
+                delta = (edge_cost(D, X, zin, a, b) + edge_cost(D, X, zin, a2, b2) - c_a
+                         - edge_cost(D, X, zin, b, b2)
+                         + (bwd[j] - bwd[i + 1]) - (fwd[j] - fwd[i + 1]))
+                if delta < -eps:
+                    lo = i + 1
+                    hi = j
+                    while lo < hi:
+                        tmp = t[lo]
+                        t[lo] = t[hi]
+                        t[hi] = tmp
+                        lo += 1
+                        hi -= 1
+                    _prefix(D, X, zin, t, fwd, bwd)
+                    a2 = t[i + 1]
+                    c_a = edge_cost(D, X, zin, a, a2)
+                    moved = True
+                    improved = True
+    return improved
+
+
+@njit(cache=True)
+def insertion_pass(D, X, zin, t, members, offsets, cluster_of, eps):  # type: ignore[no-untyped-def]
+    """Move each cluster to its best position with its best node (GK "insertion"); in place."""
+    m = t.size
+    if m < 3:
+        return False
+    improved = False
+    buf = np.empty(m, dtype=t.dtype)
+    for i0 in range(m):
+        i = i0
+        p = t[(i - 1) % m]
+        x = t[i]
+        q = t[(i + 1) % m]
+        c = cluster_of[x]
+        gain = edge_cost(D, X, zin, p, x) + edge_cost(D, X, zin, x, q) - edge_cost(D, X, zin, p, q)
+        best = gain - eps
+        best_j = -1
+        best_v = -1
+        for j in range(m):
+            if j == i or j == (i - 1) % m:
+                continue
+            a = t[j]
+            b = t[(j + 1) % m]
+            base = edge_cost(D, X, zin, a, b)
+            for k in range(offsets[c], offsets[c + 1]):
+                v = members[k]
+                ins = edge_cost(D, X, zin, a, v) + edge_cost(D, X, zin, v, b) - base
+                if ins < best:
+                    best = ins
+                    best_j = j
+                    best_v = v
+        base = edge_cost(D, X, zin, p, q)
+        for k in range(offsets[c], offsets[c + 1]):
+            v = members[k]
+            ins = edge_cost(D, X, zin, p, v) + edge_cost(D, X, zin, v, q) - base
+            if ins < best:
+                best = ins
+                best_j = -2
+                best_v = v
+        if best_j == -1:
+            continue
+        improved = True
+        if best_j == -2:
+            t[i] = best_v
+            continue
+        # rebuild: the tour without position i, with best_v after the node at old position best_j
+        w = 0
+        for k in range(m):
+            if k == i:
+                continue
+            buf[w] = t[k]
+            w += 1
+            if k == best_j:
+                buf[w] = best_v
+                w += 1
+        t[:] = buf
+    return improved
+
+
+@njit(cache=True)
+def or_opt_pass(D, X, zin, t, eps, max_len):  # type: ignore[no-untyped-def]
+    """Move segments of 2..max_len clusters elsewhere, forward or reversed; in place."""
+    m = t.size
+    improved = False
+    rest = np.empty(m, dtype=t.dtype)
+    seg = np.empty(max_len, dtype=t.dtype)
+    for length in range(2, max_len + 1):
+        if m - length < 3:
+            break
+        for i in range(m):
+            for k in range(length):
+                seg[k] = t[(i + k) % m]
+            nr = m - length
+            for k in range(nr):
+                rest[k] = t[(i + length + k) % m]
+            s0 = seg[0]
+            sl = seg[length - 1]
+            q = rest[0]
+            p = rest[nr - 1]
+            fwd_int = 0.0
+            rev_int = 0.0
+            for k in range(length - 1):
+                fwd_int += edge_cost(D, X, zin, seg[k], seg[k + 1])
+                rev_int += edge_cost(D, X, zin, seg[k + 1], seg[k])
+            gain = (edge_cost(D, X, zin, p, s0) + edge_cost(D, X, zin, sl, q)
+                    - edge_cost(D, X, zin, p, q))
+            best = gain - eps
+            best_k = -1
+            best_rev = False
+            for k in range(nr):
+                a = rest[k]
+                b = rest[(k + 1) % nr]
+                base = edge_cost(D, X, zin, a, b)
+                if k < nr - 1:
+                    d_f = edge_cost(D, X, zin, a, s0) + edge_cost(D, X, zin, sl, b) - base
+                    if d_f < best:
+                        best = d_f
+                        best_k = k
+                        best_rev = False
+                d_r = (edge_cost(D, X, zin, a, sl) + edge_cost(D, X, zin, s0, b) - base
+                       + rev_int - fwd_int)
+                if d_r < best:
+                    best = d_r
+                    best_k = k
+                    best_rev = True
+            if best_k < 0:
+                continue
+            improved = True
+            w = 0
+            for k in range(nr):
+                t[w] = rest[k]
+                w += 1
+                if k == best_k:
+                    for s in range(length):
+                        t[w] = seg[length - 1 - s] if best_rev else seg[s]
+                        w += 1
+    return improved
+
+
+@njit(cache=True)
+def cluster_optimize(D, X, zin, t, members, offsets, cluster_of):  # type: ignore[no-untyped-def]
+    """Best node of every cluster for the cluster order of ``t`` (GK eq. 3); returns new tour.
+
+    Shortest cycle through the layered graph, started once from every node of the smallest
+    cluster: O(|C_min| * sum |C_k| |C_k+1|).
+    """
+    m = t.size
+    pos0 = 0
+    smallest = 1 << 62
+    maxsize = 0
+    for p in range(m):
+        c = cluster_of[t[p]]
+        size = offsets[c + 1] - offsets[c]
+        if size < smallest:
+            smallest = size
+            pos0 = p
+        if size > maxsize:
+            maxsize = size
+    order = np.empty(m, dtype=np.int64)
+    for k in range(m):
+        order[k] = cluster_of[t[(pos0 + k) % m]]
+    prev = np.empty(maxsize)
+    cur = np.empty(maxsize)
+    parent = np.empty((m, maxsize), dtype=np.int64)
+    out = t.copy()
+    best_total = np.inf
+    c0 = order[0]
+    for si in range(offsets[c0], offsets[c0 + 1]):
+        s = members[si]
+        prev[0] = 0.0
+        prev_c = -1
+        for k in range(1, m):
+            ck = order[k]
+            for vi in range(offsets[ck + 1] - offsets[ck]):
+                v = members[offsets[ck] + vi]
+                bestv = np.inf
+                bu = 0
+                if k == 1:
+                    bestv = edge_cost(D, X, zin, s, v)
+                else:
+                    for ui in range(offsets[prev_c + 1] - offsets[prev_c]):
+                        u = members[offsets[prev_c] + ui]
+                        val = prev[ui] + edge_cost(D, X, zin, u, v)
+                        if val < bestv:
+                            bestv = val
+                            bu = ui
+                cur[vi] = bestv
+                parent[k, vi] = bu
+            prev_c = ck
+            for vi in range(offsets[ck + 1] - offsets[ck]):
+                prev[vi] = cur[vi]
+        total = np.inf
+        bl = 0
+        if m == 1:
+            total = edge_cost(D, X, zin, s, s)
+        else:
+            for vi in range(offsets[prev_c + 1] - offsets[prev_c]):
+                v = members[offsets[prev_c] + vi]
+                val = prev[vi] + edge_cost(D, X, zin, v, s)
+                if val < total:
+                    total = val
+                    bl = vi
+        if total < best_total:
+            best_total = total
+            out[0] = s
+            idx = bl
+            for k in range(m - 1, 0, -1):
+                ck = order[k]
+                out[k] = members[offsets[ck] + idx]
+                idx = parent[k, idx]
+    return out
+
+
+@njit(cache=True)
+def local_search(D, X, zin, t, members, offsets, cluster_of, eps, max_or_len):  # type: ignore[no-untyped-def]
+    """Apply the neighbourhoods until none improves, CO last; returns the local optimum."""
+    t = t.copy()
+    while True:
+        improved = two_opt_pass(D, X, zin, t, eps)
+        if insertion_pass(D, X, zin, t, members, offsets, cluster_of, eps):
+            improved = True
+        if max_or_len >= 2 and or_opt_pass(D, X, zin, t, eps, max_or_len):
+            improved = True
+        if improved:
+            continue
+        before = sequence_cost(D, X, zin, t)
+        opt = cluster_optimize(D, X, zin, t, members, offsets, cluster_of)
+        if sequence_cost(D, X, zin, opt) < before - eps:
+            t = opt
+            continue
+        return t

@@ -1,0 +1,306 @@
+"""Memetic GTSP solver in the line of Gutin and Karapetyan (2010): a small population of
+locally optimal tours, recombined by a fragment crossover and mutated by segment moves, each
+child polished by :func:`gtsp_solver.local_search.local_search`; the population restarts when
+it stalls. Anytime with a time limit; deterministic for a seed and a generation budget.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from gtsp_solver.errors import InfeasibleError
+from gtsp_solver.instance import GtspInstance, Tour
+from gtsp_solver.local_search import local_search, sequence_cost
+
+__all__ = ["SolveResult", "SolverConfig", "solve", "warm_up"]
+
+
+@dataclass(frozen=True)
+class SolverConfig:
+    """Memetic parameters; ``time_limit_s`` and ``max_generations`` bound the run (first wins)."""
+
+    time_limit_s: float = 10.0
+    seed: int = 0
+    population_size: int = 12
+    elite_fraction: float = 0.2
+    crossover_fraction: float = 0.7
+    tournament_size: int = 2
+    stall_generations: int = 15
+    max_or_opt_len: int = 3
+    max_generations: int | None = None
+    target_cost: float | None = None
+
+    def __post_init__(self) -> None:
+        if not self.time_limit_s > 0:
+            raise ValueError(f"time_limit_s must be positive, got {self.time_limit_s}")
+        if self.population_size < 2:
+            raise ValueError(f"population_size must be >= 2, got {self.population_size}")
+        if not 0.0 <= self.elite_fraction < 1.0:
+            raise ValueError(f"elite_fraction must be in [0, 1), got {self.elite_fraction}")
+        if not 0.0 <= self.crossover_fraction <= 1.0:
+            raise ValueError(f"crossover_fraction must be in [0, 1], got "
+                             f"{self.crossover_fraction}")
+        if self.tournament_size < 1:
+            raise ValueError(f"tournament_size must be >= 1, got {self.tournament_size}")
+        if self.stall_generations < 1:
+            raise ValueError(f"stall_generations must be >= 1, got {self.stall_generations}")
+        if self.max_or_opt_len < 1:
+            raise ValueError(f"max_or_opt_len must be >= 1, got {self.max_or_opt_len}")
+        if self.max_generations is not None and self.max_generations < 0:
+            raise ValueError(f"max_generations must be >= 0, got {self.max_generations}")
+
+
+@dataclass(frozen=True)
+class SolveResult:
+    """Best tour found, its cost, and when each improvement happened."""
+
+    tour: Tour
+    cost: float
+    seconds: float
+    time_to_best_s: float
+    generations: int
+    restarts: int
+    trace: tuple[tuple[float, float], ...] = field(default_factory=tuple)
+
+
+@dataclass
+class _Model:
+    """Arrays the numba kernels work on (start cluster reduced, open tours made closed)."""
+
+    D: np.ndarray
+    X: np.ndarray
+    zin: int
+    members: np.ndarray
+    offsets: np.ndarray
+    cluster_of: np.ndarray
+    dummy: int
+    big: float
+    eps: float
+
+
+def _prepare(instance: GtspInstance) -> _Model:
+    clusters = [np.asarray(c, dtype=np.int64) for c in instance.clusters]
+    start = instance.start
+    if start is not None:
+        clusters[int(instance.cluster_of[start])] = np.array([start], dtype=np.int64)
+    n = instance.n_nodes
+    dummy = -1
+    zin = -1
+    big = math.inf
+    if instance.cost_matrix is not None:
+        D = instance.cost_matrix.copy()
+        finite = np.isfinite(D)
+        _check_reachable(instance, clusters, finite)
+        if not finite.all():
+            top = float(np.abs(D[finite]).max()) if finite.any() else 1.0
+            big = (top + 1.0) * (len(clusters) + 1) * 4.0
+            D[~finite] = big
+        if not instance.closed:
+            if start is not None:
+                D[:, start] = 0.0
+            else:
+                D = np.pad(D, ((0, 1), (0, 1)))
+                dummy = n
+        X = np.zeros((0, 2))
+        scale = float(np.median(np.abs(D[D < big]))) if D.size else 1.0
+    else:
+        D = np.zeros((0, 0))
+        X = instance.coords  # type: ignore[assignment]
+        if not instance.closed:
+            if start is not None:
+                zin = start
+            else:
+                dummy = n
+        span = X.max(axis=0) - X.min(axis=0) if X.shape[0] else np.ones(1)
+        scale = float(np.linalg.norm(span))
+    if dummy >= 0:
+        clusters.append(np.array([dummy], dtype=np.int64))
+    sizes = np.array([c.size for c in clusters], dtype=np.int64)
+    offsets = np.zeros(len(clusters) + 1, dtype=np.int64)
+    np.cumsum(sizes, out=offsets[1:])
+    members = np.concatenate(clusters)
+    cluster_of = np.full(n + (1 if dummy >= 0 else 0), -1, dtype=np.int64)
+    for k, c in enumerate(clusters):
+        cluster_of[c] = k
+    eps = 0.5 if instance.integral else 1e-9 * max(scale, 1e-300)
+    return _Model(D=np.ascontiguousarray(D), X=np.ascontiguousarray(X), zin=zin, members=members,
+                  offsets=offsets, cluster_of=cluster_of, dummy=dummy, big=big, eps=eps)
+
+
+def _check_reachable(instance: GtspInstance, clusters: list[np.ndarray],
+                     finite: np.ndarray) -> None:
+    """Raise when a cluster has no node with a finite edge in and out of other clusters."""
+    if len(clusters) < 2:
+        return
+    for k, members in enumerate(clusters):
+        others = np.ones(finite.shape[0], dtype=bool)
+        others[instance.clusters[k]] = False
+        reach_in = finite[np.ix_(others, members)].any(axis=0)
+        reach_out = finite[np.ix_(members, others)].any(axis=1)
+        if not (reach_in & reach_out).any():
+            raise InfeasibleError(f"cluster {k}: no node of it can be reached from and left to "
+                                  "another cluster at finite cost")
+
+
+class _Memetic:
+    """One memetic run over a prepared model."""
+
+    def __init__(self, model: _Model, config: SolverConfig) -> None:
+        self.model = model
+        self.config = config
+        self.rng = np.random.default_rng(config.seed)
+        self.m = model.offsets.size - 1
+
+    def cost(self, t: np.ndarray) -> float:
+        mo = self.model
+        return float(sequence_cost(mo.D, mo.X, mo.zin, t))
+
+    def improve(self, t: np.ndarray) -> np.ndarray:
+        mo = self.model
+        return local_search(mo.D, mo.X, mo.zin, t, mo.members, mo.offsets, mo.cluster_of,
+                            mo.eps, self.config.max_or_opt_len)
+
+    def random_tour(self) -> np.ndarray:
+        mo = self.model
+        order = self.rng.permutation(self.m)
+        lo = mo.offsets[order]
+        hi = mo.offsets[order + 1]
+        picks = lo + (self.rng.random(self.m) * (hi - lo)).astype(np.int64)
+        return mo.members[picks]
+
+    def crossover(self, p1: np.ndarray, p2: np.ndarray) -> np.ndarray:
+        """A fragment of p1, then the other clusters in p2's cyclic order with p2's nodes."""
+        m = self.m
+        length = int(self.rng.integers(1, m)) if m > 1 else 1
+        first = int(self.rng.integers(0, m))
+        frag = np.roll(p1, -first)[:length]
+        clus = self.model.cluster_of
+        taken = np.zeros(m, dtype=bool)
+        taken[clus[frag]] = True
+        last_pos = int(np.flatnonzero(clus[p2] == clus[frag[-1]])[0])
+        rest = np.roll(p2, -(last_pos + 1))
+        rest = rest[~taken[clus[rest]]]
+        return np.concatenate([frag, rest])
+
+    def mutate(self, p: np.ndarray) -> np.ndarray:
+        """Move a random segment to a random place (reversed half the time) and re-pick a node."""
+        m = self.m
+        child = np.roll(p, -int(self.rng.integers(0, m)))
+        if m >= 4:
+            length = int(self.rng.integers(1, max(2, m // 4) + 1))
+            seg = child[:length]
+            if self.rng.random() < 0.5:
+                seg = seg[::-1]
+            rest = child[length:]
+            at = int(self.rng.integers(0, rest.size + 1))
+            child = np.concatenate([rest[:at], seg, rest[at:]])
+        mo = self.model
+        k = int(self.rng.integers(0, m))
+        c = mo.cluster_of[child[k]]
+        child[k] = mo.members[int(self.rng.integers(mo.offsets[c], mo.offsets[c + 1]))]
+        return child
+
+    def select(self, costs: np.ndarray) -> int:
+        cand = self.rng.integers(0, costs.size, size=self.config.tournament_size)
+        return int(cand[np.argmin(costs[cand])])
+
+
+def _finish(instance: GtspInstance, model: _Model, t: np.ndarray) -> Tour:
+    """Map a kernel tour back to the instance: drop the dummy, begin at the start node."""
+    seq = [int(v) for v in t]
+    if model.dummy >= 0:
+        k = seq.index(model.dummy)
+        seq = seq[k + 1:] + seq[:k]
+    elif instance.start is not None:
+        k = seq.index(instance.start)
+        seq = seq[k:] + seq[:k]
+    return instance.make_tour(seq)
+
+
+def solve(instance: GtspInstance, config: SolverConfig | None = None) -> SolveResult:
+    """Best tour the memetic finds within the time limit or generation budget."""
+    cfg = config if config is not None else SolverConfig()
+    t0 = time.perf_counter()
+    model = _prepare(instance)
+    run = _Memetic(model, cfg)
+    m = run.m
+    if m == 1:
+        tour = _finish(instance, model, model.members[:1].copy())
+        return SolveResult(tour=tour, cost=tour.cost, seconds=time.perf_counter() - t0,
+                           time_to_best_s=0.0, generations=0, restarts=0,
+                           trace=((0.0, tour.cost),))
+    deadline = t0 + cfg.time_limit_s
+    target = -math.inf if cfg.target_cost is None else cfg.target_cost
+    best_t = run.improve(run.random_tour())
+    best_c = run.cost(best_t)
+    trace = [(time.perf_counter() - t0, best_c)]
+    generations = 0
+    restarts = 0
+    n_elite = max(1, int(round(cfg.elite_fraction * cfg.population_size)))
+
+    def out_of_budget() -> bool:
+        if cfg.max_generations is not None:
+            return generations >= cfg.max_generations
+        return time.perf_counter() >= deadline or best_c <= target
+
+    while not out_of_budget():
+        pop = [best_t] if restarts == 0 else []
+        while len(pop) < cfg.population_size and not (
+                cfg.max_generations is None and time.perf_counter() >= deadline):
+            pop.append(run.improve(run.random_tour()))
+        costs = np.array([run.cost(t) for t in pop])
+        stall = 0
+        pop_best = float(costs.min())
+        while stall < cfg.stall_generations and not out_of_budget():
+            order = np.argsort(costs, kind="stable")
+            new = [pop[i] for i in order[:n_elite]]
+            new_costs = [float(costs[i]) for i in order[:n_elite]]
+            tries = 0
+            while len(new) < cfg.population_size and tries < 4 * cfg.population_size:
+                tries += 1
+                if run.rng.random() < cfg.crossover_fraction:
+                    a = run.select(costs)
+                    b = run.select(costs)
+                    child = run.crossover(pop[a], pop[b])
+                else:
+                    child = run.mutate(pop[run.select(costs)])
+                child = run.improve(child)
+                c = run.cost(child)
+                if any(abs(c - other) <= model.eps for other in new_costs):
+                    continue
+                new.append(child)
+                new_costs.append(c)
+            pop = new
+            costs = np.array(new_costs)
+            generations += 1
+            k = int(np.argmin(costs))
+            if costs[k] < pop_best - model.eps:
+                pop_best = float(costs[k])
+                stall = 0
+            else:
+                stall += 1
+            if costs[k] < best_c - model.eps:
+                best_c = float(costs[k])
+                best_t = pop[k].copy()
+                trace.append((time.perf_counter() - t0, best_c))
+        restarts += 1
+    tour = _finish(instance, model, best_t)
+    if not math.isfinite(tour.cost) or (math.isfinite(model.big) and tour.cost >= model.big):
+        raise InfeasibleError("no tour of finite cost found: some clusters cannot be linked")
+    seconds = time.perf_counter() - t0
+    return SolveResult(tour=tour, cost=tour.cost, seconds=seconds, time_to_best_s=trace[-1][0],
+                       generations=generations, restarts=restarts - 1 if restarts else 0,
+                       trace=tuple(trace))
+
+
+def warm_up() -> None:
+    """Compile (or load from cache) the numba kernels on a tiny instance."""
+    pts = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0], [0.5, 0.5], [2.0, 2.0]])
+    clusters = (np.array([0, 4]), np.array([1]), np.array([2, 5]), np.array([3]))
+    cfg = SolverConfig(max_generations=1, population_size=2)
+    solve(GtspInstance(clusters=clusters, coords=pts), cfg)
+    solve(GtspInstance(clusters=clusters, cost_matrix=np.ones((6, 6)), integral=True), cfg)
