@@ -1,0 +1,185 @@
+"""Evaluate one recording against the cloud it was planned on: every number from the scans."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from uav_sim_bridge.evaluation.coverage import (
+    CoverageConfig,
+    HoleCoverage,
+    TruthCoverage,
+    TruthSamples,
+    hole_coverage,
+    truth_coverage,
+)
+from uav_sim_bridge.evaluation.merge import MappedScans, MergeConfig, MergedCloud, merge_with_cloud, scans_to_map, voxel_thin
+from uav_sim_bridge.evaluation.recording import Recording
+from uav_sim_bridge.evaluation.report import SceneLayers
+
+__all__ = ["DetectedLoop", "Evaluation", "EvaluationConfig", "evaluate_recording"]
+
+#: A hole as the detector reports it: id and ordered boundary loop (K x 3, map metres).
+DetectedLoop = tuple[int, npt.NDArray[np.float64]]
+Detector = Callable[[npt.NDArray[np.float64]], Sequence[DetectedLoop]]
+
+
+@dataclass(frozen=True)
+class EvaluationConfig:
+    """Placing/merging the scans and measuring coverage; see the two parts for units."""
+
+    merge: MergeConfig = field(default_factory=MergeConfig)
+    coverage: CoverageConfig = field(default_factory=CoverageConfig)
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """The outcome of one recording: placed scans, merged cloud, coverage, what remains."""
+
+    recording: Recording
+    mapped: MappedScans
+    merged: MergedCloud
+    holes: tuple[HoleCoverage, ...]
+    truth: TruthCoverage | None
+    remaining_loops: tuple[DetectedLoop, ...] | None
+    issues: tuple[str, ...]
+
+    @property
+    def holes_closed(self) -> int:
+        """How many detected holes are now covered to ``closed_fraction``."""
+        return sum(h.closed for h in self.holes)
+
+    def to_dict(self, config: EvaluationConfig) -> dict[str, Any]:
+        """The JSON report body (without pictures)."""
+        rec = self.recording
+        report: dict[str, Any] = {
+            "recording": {
+                "path": rec.path,
+                "scans": len(rec.scans),
+                "scans_used": self.mapped.scans_used,
+                "scans_without_pose": self.mapped.scans_without_pose,
+                "scan_points": rec.scan_point_count,
+                "points_added": self.merged.added_count,
+                "pose_topic": rec.poses.topic if rec.poses is not None else None,
+                "flight_m": rec.poses.length_m if rec.poses is not None else 0.0,
+                "truncated": rec.truncated,
+                "topic_counts": dict(rec.topic_counts),
+            },
+            "issues": list(self.issues),
+            "holes": [
+                {
+                    "id": h.hole_id,
+                    "area_m2": h.area_m2,
+                    "samples": h.samples,
+                    "fraction_before": h.fraction_before,
+                    "fraction_covered": h.fraction_covered,
+                    "points_added": h.points_added,
+                    "closed": h.closed,
+                    "planarity_rms_m": h.planarity_rms_m,
+                    "centroid": list(h.centroid_m),
+                }
+                for h in self.holes
+            ],
+            "summary": {
+                "holes": len(self.holes),
+                "holes_closed": self.holes_closed,
+                "holes_remaining": [h.hole_id for h in self.holes if not h.closed],
+                "area_m2": float(sum(h.area_m2 for h in self.holes)),
+                "covered_area_m2": float(sum(h.area_m2 * h.fraction_covered for h in self.holes)),
+            },
+            "config": {
+                "sample_spacing_m": config.coverage.sample_spacing_m,
+                "coverage_radius_m": config.coverage.coverage_radius_m,
+                "depth_window_m": config.coverage.depth_window_m,
+                "closed_fraction": config.coverage.closed_fraction,
+                "truth_radius_m": config.coverage.truth_radius_m,
+                "voxel_m": config.merge.voxel_m,
+                "mount_xyz_m": list(config.merge.mount_xyz_m),
+                "mount_rpy_deg": list(config.merge.mount_rpy_deg),
+            },
+        }
+        if self.truth is not None:
+            report["truth"] = {
+                "reachable_area_m2": self.truth.reachable_area_m2,
+                "filled_area_m2": self.truth.filled_area_m2,
+                "fill_fraction": self.truth.fill_fraction,
+                "unreachable_area_m2": self.truth.unreachable_area_m2,
+                "holes": [
+                    {
+                        "id": t.hole_id,
+                        "area_m2": t.area_m2,
+                        "reachable": t.reachable,
+                        "filled_area_m2": t.filled_area_m2,
+                        "fill_fraction": t.fill_fraction,
+                    }
+                    for t in self.truth.holes
+                ],
+            }
+        if self.remaining_loops is not None:
+            report["redetect"] = {
+                "holes_remaining": len(self.remaining_loops),
+                "holes": [
+                    {
+                        "id": int(i),
+                        "length_m": float(np.linalg.norm(np.diff(np.vstack([loop, loop[:1]]), axis=0), axis=1).sum()),
+                        "centroid": loop.mean(axis=0).tolist(),
+                    }
+                    for i, loop in self.remaining_loops
+                ],
+            }
+        return report
+
+    def layers(self, truth: TruthSamples | None = None, title: str = "holefill evaluate") -> SceneLayers:
+        """Picture layers: truth samples by fill when known, else the detected holes' samples."""
+        if truth is not None and self.truth is not None:
+            hole_pts, fill = truth.points_m, self.truth.sample_filled.astype(np.float64)
+        elif self.holes:
+            hole_pts = np.concatenate([h.sample_points_m for h in self.holes])
+            fill = np.concatenate([h.sample_covered.astype(np.float64) for h in self.holes])
+        else:
+            hole_pts, fill = np.zeros((0, 3)), np.zeros(0)
+        flown = self.recording.poses.positions_m if self.recording.poses is not None else np.zeros((0, 3))
+        return SceneLayers(
+            cloud_m=self.merged.points_m[~self.merged.added_mask],
+            added_m=self.merged.points_m[self.merged.added_mask],
+            hole_points_m=hole_pts,
+            hole_fill=fill,
+            viewpoints_m=self.recording.waypoints_m,
+            flown_paths_m=(flown,),
+            title=title,
+        )
+
+
+def evaluate_recording(
+    recording: Recording,
+    cloud_m: npt.NDArray[np.float64],
+    holes: Sequence[DetectedLoop],
+    config: EvaluationConfig,
+    *,
+    truth: TruthSamples | None = None,
+    prior_scans_m: npt.NDArray[np.float64] | None = None,
+    detector: Detector | None = None,
+) -> Evaluation:
+    """Place the scans, merge, measure each hole (and the truth), optionally re-detect.
+
+    ``prior_scans_m`` are scan points of earlier rounds (closed loop): they count as added.
+    """
+    mapped = scans_to_map(recording, config.merge)
+    added = mapped.points_map
+    if prior_scans_m is not None and len(prior_scans_m):
+        added = np.concatenate([prior_scans_m, added])
+    thin = added[voxel_thin(added, min(config.merge.voxel_m, config.coverage.truth_radius_m / 2))]
+    merged = merge_with_cloud(cloud_m, thin, config.merge.voxel_m)
+    coverage = hole_coverage(
+        [loop for _, loop in holes], cloud_m, thin, config.coverage, hole_ids=[i for i, _ in holes]
+    )
+    truth_cov = truth_coverage(truth, thin, config.coverage.truth_radius_m) if truth is not None else None
+    remaining = tuple(detector(merged.points_m)) if detector is not None else None
+    issues = (*recording.issues, *mapped.issues)
+    if mapped.scans_used == 0 and recording.scans and recording.poses is not None:
+        issues = (*issues, "no scan could be placed in the map: nothing was added")
+    return Evaluation(recording, mapped, merged, tuple(coverage), truth_cov, remaining, issues)

@@ -1,0 +1,145 @@
+"""Bring recorded scans into the map frame and merge them with the original cloud.
+
+A scan point p in the sensor frame maps to R_wb (R_bs p + t_bs) + t_wb, with the body pose
+(R_wb, t_wb) interpolated at the scan stamp and the fixed LiDAR mount (R_bs, t_bs).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+from scipy.spatial.transform import Rotation
+
+from uav_sim_bridge.evaluation.recording import Recording
+
+__all__ = ["MappedScans", "MergeConfig", "MergedCloud", "merge_with_cloud", "scans_to_map", "voxel_thin"]
+
+
+@dataclass(frozen=True)
+class MergeConfig:
+    """How scans are placed and thinned; the LiDAR mount is given in the body frame (FLU)."""
+
+    mount_xyz_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    mount_rpy_deg: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    min_range_m: float = 0.05
+    max_pose_gap_s: float = 0.5
+    pose_tolerance_s: float = 0.05
+    voxel_m: float = 0.02
+
+    def __post_init__(self) -> None:
+        if len(self.mount_xyz_m) != 3 or len(self.mount_rpy_deg) != 3:
+            raise ValueError(f"mount needs 3 values each, got {self.mount_xyz_m}, {self.mount_rpy_deg}")
+        if self.min_range_m < 0:
+            raise ValueError(f"min_range_m must be >= 0, got {self.min_range_m}")
+        if self.max_pose_gap_s <= 0 or self.pose_tolerance_s < 0:
+            raise ValueError(f"pose gaps must be positive, got {self.max_pose_gap_s}, {self.pose_tolerance_s}")
+        if self.voxel_m <= 0:
+            raise ValueError(f"voxel_m must be positive, got {self.voxel_m}")
+
+
+@dataclass(frozen=True)
+class MappedScans:
+    """Scan points in the map frame (N x 3), their scan index, and the scans left out."""
+
+    points_map: npt.NDArray[np.float64]
+    scan_index: npt.NDArray[np.int64]
+    sensor_positions_m: npt.NDArray[np.float64]
+    scans_used: int
+    scans_without_pose: int
+    issues: tuple[str, ...]
+
+
+def scans_to_map(recording: Recording, config: MergeConfig) -> MappedScans:
+    """Transform every scan with a pose into the map frame; scans without one are counted."""
+    issues: list[str] = []
+    scans = recording.scans
+    if not scans or recording.poses is None:
+        return MappedScans(np.zeros((0, 3)), np.zeros(0, np.int64), np.zeros((0, 3)), 0, len(scans), ())
+    stamps = np.array([s.stamp_ns for s in scans], dtype=np.int64)
+    positions, quats, valid = recording.poses.interpolate(
+        stamps, max_gap_s=config.max_pose_gap_s, tolerance_s=config.pose_tolerance_s
+    )
+    missing = int((~valid).sum())
+    if missing:
+        first = int(np.flatnonzero(~valid)[0])
+        issues.append(
+            f"{missing} of {len(scans)} scans have no pose on {recording.poses.topic!r} within "
+            f"{config.max_pose_gap_s} s (first at stamp {scans[first].stamp_ns} ns; poses cover "
+            f"{recording.poses.stamps_ns[0]}..{recording.poses.stamps_ns[-1]} ns); left out"
+        )
+    mount_r = Rotation.from_euler("xyz", config.mount_rpy_deg, degrees=True)
+    mount_t = np.asarray(config.mount_xyz_m, dtype=np.float64)
+    body_r = Rotation.from_quat(quats)
+    chunks: list[npt.NDArray[np.float64]] = []
+    index: list[npt.NDArray[np.int64]] = []
+    sensors: list[npt.NDArray[np.float64]] = []
+    for i in np.flatnonzero(valid):
+        pts = scans[i].points_sensor
+        if config.min_range_m > 0 and len(pts):
+            pts = pts[np.einsum("ij,ij->i", pts, pts) >= config.min_range_m**2]
+        r = body_r[int(i)]
+        chunks.append(r.apply(mount_r.apply(pts) + mount_t) + positions[i] if len(pts) else pts)
+        index.append(np.full(len(pts), i, dtype=np.int64))
+        sensors.append(r.apply(mount_t) + positions[i])
+    points = np.concatenate(chunks) if chunks else np.zeros((0, 3))
+    return MappedScans(
+        points_map=points.reshape(-1, 3),
+        scan_index=np.concatenate(index) if index else np.zeros(0, np.int64),
+        sensor_positions_m=np.array(sensors).reshape(-1, 3),
+        scans_used=int(valid.sum()),
+        scans_without_pose=missing,
+        issues=tuple(issues),
+    )
+
+
+def _voxel_keys(points: npt.NDArray[np.float64], voxel_m: float, origin: npt.NDArray[np.float64]) -> npt.NDArray[np.int64]:
+    cells = np.floor((points - origin) / voxel_m).astype(np.int64)
+    cells -= cells.min(axis=0) if len(cells) else 0
+    dims = cells.max(axis=0) + 1 if len(cells) else np.ones(3, np.int64)
+    return (cells[:, 0] * dims[1] + cells[:, 1]) * dims[2] + cells[:, 2]
+
+
+def voxel_thin(points: npt.NDArray[np.float64], voxel_m: float) -> npt.NDArray[np.int64]:
+    """Indices of the first point in each occupied voxel of edge ``voxel_m`` (sorted)."""
+    if len(points) == 0:
+        return np.zeros(0, np.int64)
+    keys = _voxel_keys(points, voxel_m, points.min(axis=0))
+    _, first = np.unique(keys, return_index=True)
+    return np.sort(first).astype(np.int64)
+
+
+@dataclass(frozen=True)
+class MergedCloud:
+    """The original cloud plus the new scan points that fall in voxels it left empty."""
+
+    points_m: npt.NDArray[np.float64]
+    added_mask: npt.NDArray[np.bool_]
+
+    @property
+    def added_count(self) -> int:
+        """How many points the scans added."""
+        return int(self.added_mask.sum())
+
+
+def merge_with_cloud(
+    original_m: npt.NDArray[np.float64], added_m: npt.NDArray[np.float64], voxel_m: float
+) -> MergedCloud:
+    """Keep every original point; add one scan point per voxel the original leaves empty."""
+    original_m = np.asarray(original_m, dtype=np.float64).reshape(-1, 3)
+    added_m = np.asarray(added_m, dtype=np.float64).reshape(-1, 3)
+    if len(added_m) == 0:
+        return MergedCloud(original_m.copy(), np.zeros(len(original_m), dtype=bool))
+    both = np.concatenate([original_m, added_m])
+    keys = _voxel_keys(both, voxel_m, both.min(axis=0))
+    occupied = np.unique(keys[: len(original_m)])
+    added_keys = keys[len(original_m):]
+    fresh = ~np.isin(added_keys, occupied, assume_unique=False)
+    candidates = np.flatnonzero(fresh)
+    _, first = np.unique(added_keys[candidates], return_index=True)
+    keep = np.sort(candidates[first])
+    points = np.concatenate([original_m, added_m[keep]])
+    mask = np.zeros(len(points), dtype=bool)
+    mask[len(original_m):] = True
+    return MergedCloud(points, mask)
