@@ -113,6 +113,7 @@ class FlightPlan:
     anchor_yaws_rad: npt.NDArray[np.float64]
     legs: tuple[PlannedPath, ...]
     trajectory: Trajectory
+    viewpoint_count: int
 
     @property
     def path_length_m(self) -> float:
@@ -318,4 +319,5 @@ def plan_flight(
         anchor_yaws_rad=anchor_yaws_rad,
         legs=legs,
         trajectory=_concat(parts, np.asarray(visit_times)),
+        viewpoint_count=len(vps),
     )
