@@ -1,0 +1,136 @@
+"""Bounding rectangle of a hole in its plane and its split into sensor footprints (thesis 4.2.1-4.2.2)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+from matplotlib.path import Path as PolygonPath
+
+__all__ = ["Rectangle", "bounding_rectangle", "plane_basis", "split_rectangle"]
+
+_UP = np.array([0.0, 0.0, 1.0])
+
+
+@dataclass(frozen=True)
+class Rectangle:
+    """Rectangle in a hole plane: centre, in-plane unit axes ``u`` (horizontal) and ``v``, and
+    ``normal`` pointing to the open side; half extents along ``u`` and ``v`` in metres."""
+
+    center_m: npt.NDArray[np.float64]
+    u_axis: npt.NDArray[np.float64]
+    v_axis: npt.NDArray[np.float64]
+    normal: npt.NDArray[np.float64]
+    half_width_m: float
+    half_height_m: float
+
+    @property
+    def corners_m(self) -> npt.NDArray[np.float64]:
+        """The four corners, counter-clockwise seen from the open side: (-,-), (+,-), (+,+), (-,+)."""
+        signs = np.array([[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]])
+        return (
+            self.center_m
+            + signs[:, :1] * self.half_width_m * self.u_axis
+            + signs[:, 1:] * self.half_height_m * self.v_axis
+        )
+
+    @property
+    def targets_m(self) -> npt.NDArray[np.float64]:
+        """Points a viewpoint must see: the four corners and the centre (5 x 3)."""
+        return np.vstack([self.corners_m, self.center_m])
+
+    def to_local(self, points_m: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+        """Map ENU points to rectangle coordinates (along u, along v, height above the plane)."""
+        rel = points_m - self.center_m
+        return np.stack([rel @ self.u_axis, rel @ self.v_axis, rel @ self.normal], axis=-1)
+
+
+def plane_basis(normal: npt.NDArray[np.float64]) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+    """In-plane axes: ``u`` horizontal (``z x n``), ``v = n x u`` pointing up the plane.
+
+    For a (near) horizontal plane ``u`` is the map x axis projected into the plane.
+    """
+    n = normal / np.linalg.norm(normal)
+    u = np.cross(_UP, n)
+    if np.linalg.norm(u) < 1e-3:
+        x = np.array([1.0, 0.0, 0.0])
+        u = x - (x @ n) * n
+    u = u / np.linalg.norm(u)
+    v = np.cross(n, u)
+    return u, v / np.linalg.norm(v)
+
+
+def bounding_rectangle(
+    points_m: npt.NDArray[np.float64],
+    plane_point_m: npt.NDArray[np.float64],
+    normal: npt.NDArray[np.float64],
+    *,
+    min_size_m: float,
+) -> Rectangle:
+    """Axis-aligned (in the plane basis) rectangle around the points projected onto the plane.
+
+    Extents thinner than ``min_size_m`` are widened to it about their middle.
+    """
+    n = normal / np.linalg.norm(normal)
+    u, v = plane_basis(n)
+    rel = points_m - plane_point_m
+    pu, pv = rel @ u, rel @ v
+    lo_u, hi_u, lo_v, hi_v = pu.min(), pu.max(), pv.min(), pv.max()
+    center = plane_point_m + 0.5 * (lo_u + hi_u) * u + 0.5 * (lo_v + hi_v) * v
+    return Rectangle(
+        center_m=center,
+        u_axis=u,
+        v_axis=v,
+        normal=n,
+        half_width_m=max(0.5 * float(hi_u - lo_u), 0.5 * min_size_m),
+        half_height_m=max(0.5 * float(hi_v - lo_v), 0.5 * min_size_m),
+    )
+
+
+def split_rectangle(
+    rect: Rectangle,
+    footprint_width_m: float,
+    footprint_height_m: float,
+    boundary_m: npt.NDArray[np.float64] | None = None,
+) -> list[Rectangle]:
+    """Tile ``rect`` into equal rectangles no larger than the footprint (thesis 4.2.2).
+
+    With the hole's ordered ``boundary_m`` given, tiles that hold no boundary point and whose
+    centre and corners all lie outside the boundary polygon are dropped: nothing to scan there.
+    """
+    nu = max(1, math.ceil(2.0 * rect.half_width_m / footprint_width_m - 1e-9))
+    nv = max(1, math.ceil(2.0 * rect.half_height_m / footprint_height_m - 1e-9))
+    tile_hw, tile_hh = rect.half_width_m / nu, rect.half_height_m / nv
+    uv = None
+    polygon = None
+    if boundary_m is not None and len(boundary_m) >= 3:
+        local = rect.to_local(boundary_m)[:, :2]
+        uv = local
+        polygon = PolygonPath(local)
+    tiles: list[Rectangle] = []
+    for j in range(nv):
+        for i in range(nu):
+            cu = -rect.half_width_m + (2 * i + 1) * tile_hw
+            cv = -rect.half_height_m + (2 * j + 1) * tile_hh
+            if uv is not None and polygon is not None and (nu > 1 or nv > 1):
+                eps = 1e-9
+                inside = (np.abs(uv[:, 0] - cu) <= tile_hw + eps) & (np.abs(uv[:, 1] - cv) <= tile_hh + eps)
+                probes = np.array(
+                    [[cu, cv], [cu - tile_hw, cv - tile_hh], [cu + tile_hw, cv - tile_hh],
+                     [cu + tile_hw, cv + tile_hh], [cu - tile_hw, cv + tile_hh]]
+                )
+                if not inside.any() and not polygon.contains_points(probes).any():
+                    continue
+            tiles.append(
+                Rectangle(
+                    center_m=rect.center_m + cu * rect.u_axis + cv * rect.v_axis,
+                    u_axis=rect.u_axis,
+                    v_axis=rect.v_axis,
+                    normal=rect.normal,
+                    half_width_m=tile_hw,
+                    half_height_m=tile_hh,
+                )
+            )
+    return tiles
