@@ -21,6 +21,7 @@ setup(
     entry_points={
         'console_scripts': [
             'holefill = holefill.cli:main',
+            'cloud_publisher = holefill.cloud_publisher:main',
         ],
     },
 )
