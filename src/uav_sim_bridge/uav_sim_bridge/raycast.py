@@ -67,6 +67,27 @@ class MeshRaycaster:
         normal[miss] = 0.0
         return RayHits(distance_m=distance, normal=normal, triangle_id=triangle)
 
+    def distance(self, points: npt.ArrayLike) -> npt.NDArray[np.float64]:
+        """Unsigned distance in metres from each point (N x 3) to the nearest triangle."""
+        q = np.ascontiguousarray(np.asarray(points, dtype=np.float32).reshape(-1, 3))
+        return self._scene.compute_distance(o3d.core.Tensor(q)).numpy().astype(np.float64)
+
+    def visible(
+        self,
+        origins: npt.ArrayLike,
+        targets: npt.ArrayLike,
+        tolerance_m: float = 0.01,
+    ) -> npt.NDArray[np.bool_]:
+        """Whether each target (a point on the mesh) is the first surface seen from its origin."""
+        o = np.asarray(origins, dtype=np.float64).reshape(-1, 3)
+        t = np.asarray(targets, dtype=np.float64).reshape(-1, 3)
+        if len(o) == 1 and len(t) > 1:
+            o = np.broadcast_to(o, t.shape)
+        delta = t - o
+        length = np.linalg.norm(delta, axis=1)
+        hits = self.cast(o, delta / np.maximum(length, 1e-12)[:, None])
+        return hits.distance_m >= length - tolerance_m
+
     def occluded(self, origins: npt.ArrayLike, targets: npt.ArrayLike, margin_m: float = 1e-3) -> npt.NDArray[np.bool_]:
         """Whether the mesh blocks the segment from each origin to its target (N x 3 each)."""
         o = np.asarray(origins, dtype=np.float64).reshape(-1, 3)
