@@ -75,8 +75,9 @@ class NodeProcess:
         ros: bool = True,
         pythonpath: Sequence[str | Path] = (),
     ) -> None:
-        module, _, attr = entry_point.partition(":")
-        if not module:
+        if ":" in entry_point:
+            module, _, attr = entry_point.partition(":")
+        else:
             module, attr = _entry_point_target(entry_point)
         code = f"import sys; from {module} import {attr} as main; sys.exit(main())"
         command = [sys.executable, "-c", code, *args]
