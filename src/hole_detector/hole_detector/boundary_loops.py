@@ -1,0 +1,131 @@
+"""Boundary loop extraction: breadth-first search for the one cycle of each MSG component (sec. 3.3.3)."""
+
+from __future__ import annotations
+
+import numba as nb
+import numpy as np
+
+from hole_detector.spanning_graph import SpanningGraph
+
+__all__ = ["extract_loops", "find_cycle"]
+
+_UNTOUCHED = 0
+_QUEUED = 1
+_PROCESSED = 2
+
+
+def extract_loops(graph: SpanningGraph) -> list[np.ndarray]:
+    """Each component's loop as an ordered cycle of point indices (first point not repeated)."""
+    if graph.loop_edges.shape[0] == 0:
+        return []
+    both = np.concatenate([graph.tree_edges, graph.loop_edges])
+    edges = np.searchsorted(graph.nodes, both).astype(np.int64).reshape(-1, 2)
+    starts = edges[graph.tree_edges.shape[0] :, 0].copy()
+    flat, ptr = _bfs_cycles(graph.nodes.size, edges, starts)
+    return [graph.nodes[flat[ptr[c] : ptr[c + 1]]] for c in range(starts.size)]
+
+
+def find_cycle(n: int, edges: np.ndarray, start: int) -> np.ndarray:
+    """The cycle reached by BFS from ``start`` in a graph of n nodes with ``edges`` (m, 2); empty if none."""
+    flat, ptr = _bfs_cycles(n, np.asarray(edges, dtype=np.int64).reshape(-1, 2), np.array([start], dtype=np.int64))
+    return flat[ptr[0] : ptr[1]]
+
+
+@nb.njit(cache=True)
+def _bfs_cycles(n: int, edges: np.ndarray, starts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """One BFS per start node with untouched / queued / processed states (fig. 3.9).
+
+    Meeting a queued neighbour that is not the parent closes the cycle; it is read back by
+    walking both BFS parent chains up to their common ancestor.
+    """
+    deg = np.zeros(n + 1, dtype=np.int64)
+    for t in range(edges.shape[0]):
+        deg[edges[t, 0] + 1] += 1
+        deg[edges[t, 1] + 1] += 1
+    ptr = np.cumsum(deg)
+    fill = ptr[:-1].copy()
+    adj = np.empty(2 * edges.shape[0], dtype=np.int64)
+    for t in range(edges.shape[0]):
+        a = edges[t, 0]
+        b = edges[t, 1]
+        adj[fill[a]] = b
+        fill[a] += 1
+        adj[fill[b]] = a
+        fill[b] += 1
+    state = np.zeros(n, dtype=np.int8)
+    parent = np.full(n, -1, dtype=np.int64)
+    depth = np.zeros(n, dtype=np.int64)
+    queue = np.empty(n, dtype=np.int64)
+    out = np.empty(n, dtype=np.int64)
+    out_ptr = np.zeros(starts.shape[0] + 1, dtype=np.int64)
+    w = 0
+    path_b = np.empty(n, dtype=np.int64)
+    for c in range(starts.shape[0]):
+        s = starts[c]
+        out_ptr[c + 1] = w
+        if state[s] != _UNTOUCHED:
+            continue
+        head = 0
+        tail = 0
+        queue[tail] = s
+        tail += 1
+        state[s] = _QUEUED
+        parent[s] = -1
+        depth[s] = 0
+        found_u = -1
+        found_v = -1
+        while head < tail and found_u < 0:
+            u = queue[head]
+            head += 1
+            state[u] = _PROCESSED
+            for t in range(ptr[u], ptr[u + 1]):
+                v = adj[t]
+                if v == parent[u] or state[v] == _PROCESSED:
+                    continue
+                if state[v] == _QUEUED:
+                    found_u = u
+                    found_v = v
+                    break
+                state[v] = _QUEUED
+                parent[v] = u
+                depth[v] = depth[u] + 1
+                queue[tail] = v
+                tail += 1
+        # Mark the rest of the component so a later start inside it is skipped.
+        while head < tail:
+            u = queue[head]
+            head += 1
+            state[u] = _PROCESSED
+            for t in range(ptr[u], ptr[u + 1]):
+                v = adj[t]
+                if state[v] == _UNTOUCHED:
+                    state[v] = _QUEUED
+                    queue[tail] = v
+                    tail += 1
+        if found_u < 0:
+            continue
+        a = found_u
+        b = found_v
+        nb_ = 0
+        while depth[a] > depth[b]:
+            out[w] = a
+            w += 1
+            a = parent[a]
+        while depth[b] > depth[a]:
+            path_b[nb_] = b
+            nb_ += 1
+            b = parent[b]
+        while a != b:
+            out[w] = a
+            w += 1
+            a = parent[a]
+            path_b[nb_] = b
+            nb_ += 1
+            b = parent[b]
+        out[w] = a
+        w += 1
+        for t in range(nb_ - 1, -1, -1):
+            out[w] = path_b[t]
+            w += 1
+        out_ptr[c + 1] = w
+    return out[:w].copy(), out_ptr

@@ -1,0 +1,98 @@
+"""Every detector parameter in one frozen, validated dataclass (thesis ch. 3, Bendels et al. 2006)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from holefill.errors import ConfigError
+
+__all__ = ["DetectorConfig", "ResolvedScale"]
+
+
+@dataclass(frozen=True)
+class DetectorConfig:
+    """Parameters of :func:`hole_detector.pipeline.detect_holes`; lengths in metres.
+
+    ``epsilon_m`` and ``min_hole_radius_m`` are derived from the measured point spacing (median
+    nearest-neighbour distance) when left ``None``; the chosen values are reported in the result.
+    """
+
+    #: K of the K-nearest-neighbour part of the neighbourhood (eq. 3.1).
+    k_neighbours: int = 20
+    #: Radius of the epsilon-ball part of the neighbourhood (eq. 3.1); None: factor x spacing.
+    epsilon_m: float | None = None
+    #: epsilon_m = epsilon_spacing_factor x measured spacing when epsilon_m is None.
+    epsilon_spacing_factor: float = 2.0
+    #: Cap on the epsilon-ball size per point (dense regions), >= k_neighbours.
+    max_ball_neighbours: int = 48
+    #: sigma of the Gaussian weights of eq. 3.5-3.7 as a multiple of r_p. The paper says 1/3, which
+    #: with g = exp(-d^2/sigma^2) puts nearly all weight on the nearest neighbour (see README).
+    gaussian_sigma_factor: float = 1.0
+    #: Weight of the angle criterion (eq. 3.10).
+    weight_angle: float = 0.5
+    #: Weight of the half-disc criterion (eq. 3.10).
+    weight_halfdisc: float = 0.3
+    #: Weight of the shape criterion (eq. 3.10); the three weights sum to 1.
+    weight_shape: float = 0.2
+    #: Boundary probability a point needs to become a boundary candidate (sec. 3.3).
+    probability_threshold: float = 0.5
+    #: Neighbours (nearest first) used by the coherence angular-gap test (sec. 3.3.1); 0: all.
+    coherence_neighbours: int = 0
+    #: Upper bound on coherence sweeps (sec. 3.3.1).
+    max_coherence_iterations: int = 200
+    #: Candidate edges heavier than this are left out of the spanning graph (eq. 3.11).
+    max_edge_weight: float = 3.0
+    #: Smallest hole radius reported, sets e = 2 pi r / d (eq. 3.14); None: factor x spacing.
+    min_hole_radius_m: float | None = None
+    #: min_hole_radius_m = min_hole_spacing_factor x measured spacing when min_hole_radius_m is None.
+    min_hole_spacing_factor: float = 4.0
+    #: Drop loops whose empty side faces outwards (the outer border of an open surface).
+    exclude_outer_boundaries: bool = True
+    #: Points closer than this are one point (duplicate removal before the neighbourhood).
+    duplicate_tolerance_m: float = 1e-7
+
+    def __post_init__(self) -> None:
+        if self.k_neighbours < 3:
+            raise ConfigError(f"k_neighbours must be >= 3, got {self.k_neighbours}")
+        if self.epsilon_m is not None and not (self.epsilon_m > 0.0 and math.isfinite(self.epsilon_m)):
+            raise ConfigError(f"epsilon_m must be positive and finite or None, got {self.epsilon_m}")
+        if not self.epsilon_spacing_factor > 0.0:
+            raise ConfigError(f"epsilon_spacing_factor must be > 0, got {self.epsilon_spacing_factor}")
+        if self.max_ball_neighbours < self.k_neighbours:
+            raise ConfigError(
+                f"max_ball_neighbours ({self.max_ball_neighbours}) must be >= k_neighbours "
+                f"({self.k_neighbours})"
+            )
+        if not self.gaussian_sigma_factor > 0.0:
+            raise ConfigError(f"gaussian_sigma_factor must be > 0, got {self.gaussian_sigma_factor}")
+        weights = (self.weight_angle, self.weight_halfdisc, self.weight_shape)
+        if any(w < 0.0 for w in weights) or abs(sum(weights) - 1.0) > 1e-6:
+            raise ConfigError(f"criterion weights must be >= 0 and sum to 1, got {weights}")
+        if not 0.0 <= self.probability_threshold <= 1.0:
+            raise ConfigError(f"probability_threshold must be in [0, 1], got {self.probability_threshold}")
+        if self.coherence_neighbours < 0 or self.coherence_neighbours == 1:
+            raise ConfigError(f"coherence_neighbours must be 0 or >= 2, got {self.coherence_neighbours}")
+        if self.max_coherence_iterations < 0:
+            raise ConfigError(f"max_coherence_iterations must be >= 0, got {self.max_coherence_iterations}")
+        if not self.max_edge_weight > 0.0:
+            raise ConfigError(f"max_edge_weight must be > 0, got {self.max_edge_weight}")
+        if self.min_hole_radius_m is not None and not (
+            self.min_hole_radius_m > 0.0 and math.isfinite(self.min_hole_radius_m)
+        ):
+            raise ConfigError(f"min_hole_radius_m must be positive and finite or None, got {self.min_hole_radius_m}")
+        if not self.min_hole_spacing_factor > 0.0:
+            raise ConfigError(f"min_hole_spacing_factor must be > 0, got {self.min_hole_spacing_factor}")
+        if not self.duplicate_tolerance_m >= 0.0:
+            raise ConfigError(f"duplicate_tolerance_m must be >= 0, got {self.duplicate_tolerance_m}")
+
+
+@dataclass(frozen=True)
+class ResolvedScale:
+    """Length scales chosen for one cloud: given values or those derived from its spacing."""
+
+    spacing_m: float
+    epsilon_m: float
+    epsilon_derived: bool
+    min_hole_radius_m: float
+    min_hole_radius_derived: bool

@@ -1,0 +1,275 @@
+"""The whole detector: points in, ordered hole boundary loops out (thesis ch. 3, Bendels et al. 2006)."""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+from scipy.spatial import cKDTree
+
+from hole_detector.boundary_loops import extract_loops
+from hole_detector.boundary_probability import BoundaryProbabilities, boundary_probabilities
+from hole_detector.coherence import coherent_boundary
+from hole_detector.config import DetectorConfig, ResolvedScale
+from hole_detector.errors import DetectorError
+from hole_detector.local_geometry import LocalGeometry, compute_local_geometry
+from hole_detector.neighbourhood import build_neighbourhood
+from hole_detector.spanning_graph import minimum_spanning_graph
+
+__all__ = ["Hole", "HoleSet", "StageReporter", "detect_holes"]
+
+#: Fewest distinct points the detector works on; below it the result is empty with a warning.
+MIN_POINTS = 4
+
+
+class StageReporter:
+    """Anything with ``stage(name)`` returning a context manager, such as ``holefill.progress.Progress``."""
+
+    @contextmanager
+    def stage(self, name: str) -> Iterator[None]:
+        """Run one named stage (the default reports nothing)."""
+        yield
+
+
+@dataclass(frozen=True)
+class Hole:
+    """One hole: its boundary loop as an ordered cycle of input points (first not repeated)."""
+
+    id: int
+    #: Indices into the input cloud, in loop order.
+    indices: np.ndarray
+    #: The loop's points in input coordinates, (k, 3) float64.
+    boundary_m: np.ndarray
+    #: Perimeter of the closed loop.
+    length_m: float
+    #: Mean of the loop's points.
+    centroid_m: np.ndarray
+
+
+@dataclass(frozen=True)
+class HoleSet:
+    """Everything the detector found and how: per-point probabilities over the input points."""
+
+    holes: tuple[Hole, ...]
+    #: Per input point; NaN for points dropped as non-finite, duplicates share their original's.
+    probabilities: BoundaryProbabilities
+    #: Input indices above the probability threshold (before coherence).
+    candidate_indices: np.ndarray
+    #: Input indices left after the coherence iteration (the spanning graph's nodes).
+    boundary_indices: np.ndarray
+    #: Seconds per stage.
+    timings_s: dict[str, float]
+    #: The configuration plus the values chosen for this cloud.
+    params: dict[str, object]
+    warnings: tuple[str, ...] = field(default=())
+
+
+def detect_holes(
+    points: np.ndarray, params: DetectorConfig | None = None, *, progress: StageReporter | None = None
+) -> HoleSet:
+    """Find the holes of an (N, 3) point cloud: neighbourhood, criteria, coherence, MSG, loops."""
+    cfg = params if params is not None else DetectorConfig()
+    reporter = progress if progress is not None else StageReporter()
+    timings: dict[str, float] = {}
+    warnings: list[str] = []
+
+    @contextmanager
+    def stage(name: str) -> Iterator[None]:
+        began = time.perf_counter()
+        with reporter.stage(name):
+            yield
+        timings[name] = time.perf_counter() - began
+
+    with stage("prepare"):
+        cloud = _as_points(points)
+        n_input = cloud.shape[0]
+        finite = np.flatnonzero(np.isfinite(cloud).all(axis=1))
+        if finite.size < n_input:
+            warnings.append(f"dropped {n_input - finite.size} non-finite points")
+        origin = cloud[finite].mean(axis=0) if finite.size else np.zeros(3)
+        centred = cloud[finite] - origin
+        tree = cKDTree(centred) if finite.size else None
+        unique_pos, rep_of = _deduplicate(centred, tree, cfg.duplicate_tolerance_m)
+        if unique_pos.size < finite.size:
+            warnings.append(f"merged {finite.size - unique_pos.size} duplicate points")
+            xyz = centred[unique_pos]
+            tree = cKDTree(xyz)
+        else:
+            xyz = centred
+        unique_input = finite[unique_pos]
+    n = xyz.shape[0]
+    if n < MIN_POINTS:
+        warnings.append(f"only {n} distinct finite points (need {MIN_POINTS}): no holes")
+        return _empty(n_input, cfg, timings, warnings)
+    k = cfg.k_neighbours
+    if n <= k:
+        k = n - 1
+        warnings.append(f"k_neighbours lowered from {cfg.k_neighbours} to {k}: only {n} distinct points")
+
+    with stage("neighbourhood"):
+        nbr = build_neighbourhood(
+            xyz,
+            k,
+            epsilon_m=cfg.epsilon_m,
+            epsilon_spacing_factor=cfg.epsilon_spacing_factor,
+            max_ball_neighbours=cfg.max_ball_neighbours,
+            tree=tree,
+        )
+        scale = _resolve_scale(cfg, nbr.spacing_m, nbr.epsilon_m)
+    with stage("probability"):
+        geometry = compute_local_geometry(xyz, nbr, cfg.gaussian_sigma_factor)
+        probs = boundary_probabilities(geometry, (cfg.weight_angle, cfg.weight_halfdisc, cfg.weight_shape))
+        candidates = probs.combined >= cfg.probability_threshold
+    with stage("coherence"):
+        coherence = coherent_boundary(
+            xyz,
+            nbr,
+            geometry.normals,
+            candidates,
+            neighbours=cfg.coherence_neighbours,
+            max_iterations=cfg.max_coherence_iterations,
+        )
+        if not coherence.converged:
+            warnings.append(f"coherence stopped at the iteration limit ({cfg.max_coherence_iterations})")
+    with stage("spanning_graph"):
+        graph = minimum_spanning_graph(
+            xyz,
+            nbr,
+            coherence.boundary_mask,
+            probs.combined,
+            geometry.mean_distance_m,
+            max_edge_weight=cfg.max_edge_weight,
+            min_hole_radius_m=scale.min_hole_radius_m,
+        )
+    with stage("loops"):
+        loops = extract_loops(graph)
+        outward = 0
+        if cfg.exclude_outer_boundaries:
+            kept = [loop for loop in loops if _encloses_empty_side(xyz, geometry, loop)]
+            outward = len(loops) - len(kept)
+            loops = kept
+        holes = tuple(_hole(i, unique_input[loop], cloud[unique_input[loop]]) for i, loop in enumerate(loops))
+
+    chosen = dataclasses.asdict(cfg)
+    chosen.update(
+        k_neighbours_used=k,
+        spacing_m=scale.spacing_m,
+        epsilon_m=scale.epsilon_m,
+        epsilon_derived=scale.epsilon_derived,
+        min_hole_radius_m=scale.min_hole_radius_m,
+        min_hole_radius_derived=scale.min_hole_radius_derived,
+        mean_edge_length_m=graph.mean_edge_length_m,
+        min_loop_edges=graph.min_loop_edges,
+        coherence_iterations=coherence.iterations,
+        outer_boundaries_dropped=outward,
+        input_points=n_input,
+        distinct_points=n,
+    )
+    expanded = _expand(probs, rep_of, finite, n_input)
+    return HoleSet(
+        holes=holes,
+        probabilities=expanded,
+        candidate_indices=unique_input[np.flatnonzero(candidates)],
+        boundary_indices=unique_input[np.flatnonzero(coherence.boundary_mask)],
+        timings_s=timings,
+        params=chosen,
+        warnings=tuple(warnings),
+    )
+
+
+def _as_points(points: np.ndarray) -> np.ndarray:
+    arr = np.asarray(points, dtype=np.float64)
+    if arr.ndim != 2 or arr.shape[1] != 3:
+        raise DetectorError(f"points must be an (N, 3) array, got shape {arr.shape}")
+    return arr
+
+
+def _deduplicate(xyz: np.ndarray, tree: cKDTree | None, tolerance_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """Positions of the points kept and, for every point, the position of the one it merges into."""
+    n = xyz.shape[0]
+    identity = np.arange(n)
+    if tree is None or n == 0:
+        return identity, identity
+    pairs = tree.query_pairs(tolerance_m, output_type="ndarray")
+    if pairs.shape[0] == 0:
+        return identity, identity
+    graph = coo_matrix((np.ones(pairs.shape[0], dtype=np.int8), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
+    _, labels = connected_components(graph, directed=False)
+    first = np.full(labels.max() + 1, n, dtype=np.int64)
+    np.minimum.at(first, labels, identity)
+    keep = np.flatnonzero(first[labels] == identity)
+    position = np.empty(n, dtype=np.int64)
+    position[keep] = np.arange(keep.size)
+    return keep, position[first[labels]]
+
+
+def _resolve_scale(cfg: DetectorConfig, spacing_m: float, epsilon_m: float) -> ResolvedScale:
+    radius = cfg.min_hole_radius_m if cfg.min_hole_radius_m is not None else cfg.min_hole_spacing_factor * spacing_m
+    return ResolvedScale(
+        spacing_m=spacing_m,
+        epsilon_m=epsilon_m,
+        epsilon_derived=cfg.epsilon_m is None,
+        min_hole_radius_m=float(radius),
+        min_hole_radius_derived=cfg.min_hole_radius_m is None,
+    )
+
+
+def _encloses_empty_side(xyz: np.ndarray, geometry: LocalGeometry, loop: np.ndarray) -> bool:
+    """True when the loop's empty side (away from the half-disc mean) faces its centroid: a hole."""
+    pts = xyz[loop]
+    inward = pts.mean(axis=0) - pts
+    normal = geometry.normals[loop]
+    inward -= (inward * normal).sum(axis=1, keepdims=True) * normal
+    empty = -geometry.halfdisc_offset_m[loop]
+    norm = np.linalg.norm(inward, axis=1) * np.linalg.norm(empty, axis=1)
+    ok = norm > 0.0
+    if not ok.any():
+        return True
+    return float(((inward * empty).sum(axis=1)[ok] / norm[ok]).mean()) > 0.0
+
+
+def _hole(hole_id: int, indices: np.ndarray, boundary_m: np.ndarray) -> Hole:
+    closed = np.vstack([boundary_m, boundary_m[:1]])
+    length = float(np.linalg.norm(np.diff(closed, axis=0), axis=1).sum())
+    return Hole(
+        id=hole_id,
+        indices=indices.astype(np.int64),
+        boundary_m=boundary_m.copy(),
+        length_m=length,
+        centroid_m=boundary_m.mean(axis=0),
+    )
+
+
+def _expand(probs: BoundaryProbabilities, rep_of: np.ndarray, finite: np.ndarray, n_input: int) -> BoundaryProbabilities:
+    """Per-distinct-point probabilities spread over the input points (duplicates share, non-finite NaN)."""
+
+    def spread(values: np.ndarray) -> np.ndarray:
+        out = np.full(n_input, np.nan)
+        out[finite] = values[rep_of]
+        return out
+
+    return BoundaryProbabilities(
+        angle=spread(probs.angle),
+        halfdisc=spread(probs.halfdisc),
+        shape=spread(probs.shape),
+        combined=spread(probs.combined),
+    )
+
+
+def _empty(n_input: int, cfg: DetectorConfig, timings: dict[str, float], warnings: list[str]) -> HoleSet:
+    nan = np.full(n_input, np.nan)
+    return HoleSet(
+        holes=(),
+        probabilities=BoundaryProbabilities(angle=nan, halfdisc=nan.copy(), shape=nan.copy(), combined=nan.copy()),
+        candidate_indices=np.empty(0, dtype=np.int64),
+        boundary_indices=np.empty(0, dtype=np.int64),
+        timings_s=timings,
+        params=dataclasses.asdict(cfg),
+        warnings=tuple(warnings),
+    )

@@ -1,0 +1,273 @@
+"""Minimum spanning graph of the boundary points by modified Kruskal (thesis eq. 3.11-3.14).
+
+Kruskal's rule for tree edges is unchanged by the modification, so the tree part is the minimum
+spanning forest, and a tree path never changes once its two ends are connected. An edge closing
+a loop is kept when its loop (in edges) is at least e and longer than the component's current
+loop; merging keeps the longer loop. The surviving loop of a final component is therefore its
+longest admissible loop (earliest edge on ties), which is what :func:`minimum_spanning_graph`
+computes: forest first, then every loop length from depths and lowest common ancestors.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numba as nb
+import numpy as np
+
+from hole_detector.neighbourhood import Neighbourhood
+
+__all__ = [
+    "SpanningGraph",
+    "candidate_edges",
+    "edge_weights",
+    "min_loop_edges",
+    "minimum_spanning_graph",
+]
+
+
+@dataclass(frozen=True)
+class SpanningGraph:
+    """The MSG over the boundary points: a spanning forest plus at most one loop edge per component."""
+
+    #: Point indices of the graph nodes (the boundary points), ascending.
+    nodes: np.ndarray
+    #: Component label of each node, (len(nodes),).
+    component: np.ndarray
+    #: Forest edges as point-index pairs, (m, 2).
+    tree_edges: np.ndarray
+    #: One loop-closing edge per component that has a loop, as point-index pairs, (c, 2).
+    loop_edges: np.ndarray
+    #: Edges in each of those loops (tree path + the closing edge), (c,).
+    loop_lengths: np.ndarray
+    #: d of eq. 3.14: mean Euclidean length of the forest edges.
+    mean_edge_length_m: float
+    #: e of eq. 3.14: the fewest edges a loop may have.
+    min_loop_edges: int
+    #: Candidate edges considered (both ends boundary points, weight under the limit).
+    edge_count: int
+
+
+def edge_weights(
+    points_m: np.ndarray, probability: np.ndarray, mean_distance_m: np.ndarray, edges: np.ndarray
+) -> np.ndarray:
+    """w = (2 - Pi_i - Pi_j) + 2 ||p_i - p_j|| / (r_i + r_j) (eq. 3.11-3.13)."""
+    i = edges[:, 0]
+    j = edges[:, 1]
+    length = np.linalg.norm(points_m[i] - points_m[j], axis=1)
+    denom = mean_distance_m[i] + mean_distance_m[j]
+    density = np.where(denom > 0.0, 2.0 * length / np.where(denom > 0.0, denom, 1.0), 0.0)
+    return (2.0 - probability[i] - probability[j]) + density
+
+
+def candidate_edges(nbr: Neighbourhood, boundary_mask: np.ndarray) -> np.ndarray:
+    """Edges (i, j), i < j, of the neighbourhood graph with both ends boundary points, (m, 2)."""
+    return _candidate_edges(nbr.indptr, nbr.indices, np.asarray(boundary_mask, dtype=np.bool_))
+
+
+def min_loop_edges(min_hole_radius_m: float, mean_edge_length_m: float) -> int:
+    """e = 2 pi r / d (eq. 3.14, with r the smallest hole radius wanted), at least 3."""
+    if mean_edge_length_m <= 0.0:
+        return 3
+    return max(3, int(math.ceil(2.0 * math.pi * min_hole_radius_m / mean_edge_length_m)))
+
+
+def minimum_spanning_graph(
+    points_m: np.ndarray,
+    nbr: Neighbourhood,
+    boundary_mask: np.ndarray,
+    probability: np.ndarray,
+    mean_distance_m: np.ndarray,
+    *,
+    max_edge_weight: float,
+    min_hole_radius_m: float,
+) -> SpanningGraph:
+    """Modified Kruskal over the boundary points' neighbourhood edges (sec. 3.3.2)."""
+    nodes = np.flatnonzero(boundary_mask).astype(np.int64)
+    edges = candidate_edges(nbr, boundary_mask)
+    weights = edge_weights(points_m, probability, mean_distance_m, edges)
+    keep = weights <= max_edge_weight
+    edges = edges[keep]
+    order = np.argsort(weights[keep], kind="stable")
+    edges = edges[order]
+    local = np.full(points_m.shape[0], -1, dtype=np.int64)
+    local[nodes] = np.arange(nodes.size)
+    le = local[edges] if edges.size else np.empty((0, 2), dtype=np.int64)
+    in_tree = _kruskal(nodes.size, le)
+    tree = le[in_tree]
+    comp, depth, up = _root_forest(nodes.size, tree)
+    if tree.shape[0]:
+        lengths = np.linalg.norm(points_m[nodes[tree[:, 0]]] - points_m[nodes[tree[:, 1]]], axis=1)
+        mean_len = float(lengths.mean())
+    else:
+        mean_len = 0.0
+    e_min = min_loop_edges(min_hole_radius_m, mean_len)
+    closing = le[~in_tree]
+    loop_len = _loop_lengths(closing, depth, up)
+    best_edge, best_len = _best_loops(closing, loop_len, comp, int(comp.max()) + 1 if comp.size else 0, e_min)
+    has = best_edge >= 0
+    loop_edges = closing[best_edge[has]] if closing.size else np.empty((0, 2), dtype=np.int64)
+    return SpanningGraph(
+        nodes=nodes,
+        component=comp,
+        tree_edges=nodes[tree] if tree.size else np.empty((0, 2), dtype=np.int64),
+        loop_edges=nodes[loop_edges] if loop_edges.size else np.empty((0, 2), dtype=np.int64),
+        loop_lengths=best_len[has],
+        mean_edge_length_m=mean_len,
+        min_loop_edges=e_min,
+        edge_count=int(edges.shape[0]),
+    )
+
+
+@nb.njit(cache=True)
+def _candidate_edges(indptr: np.ndarray, indices: np.ndarray, mask: np.ndarray) -> np.ndarray:
+    n = indptr.shape[0] - 1
+    count = 0
+    for i in range(n):
+        if mask[i]:
+            for t in range(indptr[i], indptr[i + 1]):
+                j = indices[t]
+                if j > i and mask[j]:
+                    count += 1
+    out = np.empty((count, 2), dtype=np.int64)
+    w = 0
+    for i in range(n):
+        if mask[i]:
+            for t in range(indptr[i], indptr[i + 1]):
+                j = indices[t]
+                if j > i and mask[j]:
+                    out[w, 0] = i
+                    out[w, 1] = j
+                    w += 1
+    return out
+
+
+@nb.njit(cache=True, inline="always")
+def _find(parent: np.ndarray, x: int) -> int:
+    while parent[x] != x:
+        parent[x] = parent[parent[x]]
+        x = parent[x]
+    return x
+
+
+@nb.njit(cache=True)
+def _kruskal(n: int, edges: np.ndarray) -> np.ndarray:
+    """Kruskal on weight-sorted edges (union by size, path halving): mask of the forest edges."""
+    parent = np.arange(n)
+    size = np.ones(n, dtype=np.int64)
+    in_tree = np.zeros(edges.shape[0], dtype=np.bool_)
+    for t in range(edges.shape[0]):
+        a = _find(parent, edges[t, 0])
+        b = _find(parent, edges[t, 1])
+        if a == b:
+            continue
+        if size[a] < size[b]:
+            a, b = b, a
+        parent[b] = a
+        size[a] += size[b]
+        in_tree[t] = True
+    return in_tree
+
+
+@nb.njit(cache=True)
+def _root_forest(n: int, tree: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """BFS-root every tree: component labels, depths and the binary-lifting ancestor table."""
+    deg = np.zeros(n + 1, dtype=np.int64)
+    for t in range(tree.shape[0]):
+        deg[tree[t, 0] + 1] += 1
+        deg[tree[t, 1] + 1] += 1
+    ptr = np.cumsum(deg)
+    fill = ptr[:-1].copy()
+    adj = np.empty(2 * tree.shape[0], dtype=np.int64)
+    for t in range(tree.shape[0]):
+        a = tree[t, 0]
+        b = tree[t, 1]
+        adj[fill[a]] = b
+        fill[a] += 1
+        adj[fill[b]] = a
+        fill[b] += 1
+    comp = np.full(n, -1, dtype=np.int64)
+    depth = np.zeros(n, dtype=np.int64)
+    parent = np.arange(n)
+    queue = np.empty(n, dtype=np.int64)
+    label = 0
+    max_depth = 0
+    for s in range(n):
+        if comp[s] >= 0:
+            continue
+        comp[s] = label
+        head = 0
+        tail = 0
+        queue[tail] = s
+        tail += 1
+        while head < tail:
+            u = queue[head]
+            head += 1
+            for t in range(ptr[u], ptr[u + 1]):
+                v = adj[t]
+                if comp[v] < 0:
+                    comp[v] = label
+                    parent[v] = u
+                    depth[v] = depth[u] + 1
+                    if depth[v] > max_depth:
+                        max_depth = depth[v]
+                    queue[tail] = v
+                    tail += 1
+        label += 1
+    levels = 1
+    while (1 << levels) <= max_depth:
+        levels += 1
+    up = np.empty((levels, n), dtype=np.int64)
+    up[0] = parent
+    for k in range(1, levels):
+        for v in range(n):
+            up[k, v] = up[k - 1, up[k - 1, v]]
+    return comp, depth, up
+
+
+@nb.njit(cache=True, parallel=True)
+def _loop_lengths(closing: np.ndarray, depth: np.ndarray, up: np.ndarray) -> np.ndarray:
+    """Edges of the loop each closing edge would make: tree path between its ends plus one."""
+    out = np.empty(closing.shape[0], dtype=np.int64)
+    levels = up.shape[0]
+    for t in nb.prange(closing.shape[0]):
+        a = closing[t, 0]
+        b = closing[t, 1]
+        da = depth[a]
+        db = depth[b]
+        if da < db:
+            a, b = b, a
+            da, db = db, da
+        diff = da - db
+        k = 0
+        while diff > 0:
+            if diff & 1:
+                a = up[k, a]
+            diff >>= 1
+            k += 1
+        if a != b:
+            for k in range(levels - 1, -1, -1):
+                if up[k, a] != up[k, b]:
+                    a = up[k, a]
+                    b = up[k, b]
+            a = up[0, a]
+        out[t] = depth[closing[t, 0]] + depth[closing[t, 1]] - 2 * depth[a] + 1
+    return out
+
+
+@nb.njit(cache=True)
+def _best_loops(
+    closing: np.ndarray, loop_len: np.ndarray, comp: np.ndarray, n_comp: int, e_min: int
+) -> tuple[np.ndarray, np.ndarray]:
+    best = np.full(n_comp, -1, dtype=np.int64)
+    best_len = np.zeros(n_comp, dtype=np.int64)
+    for t in range(closing.shape[0]):
+        length = loop_len[t]
+        if length < e_min:
+            continue
+        c = comp[closing[t, 0]]
+        if length > best_len[c]:
+            best_len[c] = length
+            best[c] = t
+    return best, best_len
