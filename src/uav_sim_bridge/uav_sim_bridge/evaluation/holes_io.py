@@ -13,7 +13,7 @@ import numpy.typing as npt
 from uav_sim_bridge.evaluation.errors import EvaluationError
 from uav_sim_bridge.evaluation.evaluator import DetectedLoop
 
-__all__ = ["detect_loops", "loops_from_boundary_arrays", "read_holes_json"]
+__all__ = ["detect_loops", "holes_summary", "loops_from_boundary_arrays", "read_holes_json"]
 
 
 def read_holes_json(path: str | Path) -> list[DetectedLoop]:
@@ -54,32 +54,30 @@ def loops_from_boundary_arrays(
     return loops
 
 
-def _loops_of(result: Any, points_m: npt.NDArray[np.float64]) -> list[DetectedLoop]:
-    """Loops of a detector result: ``loops`` as index cycles (or point arrays), ids in order."""
-    loops_attr = getattr(result, "loops", None)
-    if loops_attr is None:
-        raise EvaluationError(f"detector returned {type(result).__name__} without 'loops'")
+def _loops_of(result: Any) -> list[DetectedLoop]:
+    """Loops of a detector ``HoleSet``: each hole's id and ordered ``boundary_m``."""
+    holes = getattr(result, "holes", None)
+    if holes is None:
+        raise EvaluationError(f"detector returned {type(result).__name__} without 'holes'")
     out: list[DetectedLoop] = []
-    for k, loop in enumerate(loops_attr):
-        indices = getattr(loop, "indices", loop)
-        arr = np.asarray(indices)
-        pts = points_m[arr.astype(np.int64)] if arr.ndim == 1 else arr.astype(np.float64).reshape(-1, 3)
-        if len(pts) >= 3:
-            out.append((int(getattr(loop, "id", k)), pts))
+    for hole in holes:
+        boundary = np.asarray(hole.boundary_m, dtype=np.float64).reshape(-1, 3)
+        if len(boundary) >= 3:
+            out.append((int(hole.id), boundary))
     return out
 
 
 def detect_loops(points_m: npt.NDArray[np.float64], overrides: Sequence[str] = ()) -> list[DetectedLoop]:
     """Run the hole detector (``hole_detector.detect_holes``) and return its loops."""
     try:
-        from hole_detector import detect_holes  # type: ignore[attr-defined]
         from hole_detector.config import DetectorConfig
+        from hole_detector.pipeline import detect_holes
     except ImportError as exc:
         raise EvaluationError(f"the hole detector is not available ({exc})") from None
     from holefill.params import load_config
 
     config = load_config(DetectorConfig, overrides=tuple(overrides))
-    return _loops_of(detect_holes(points_m, config), points_m)
+    return _loops_of(detect_holes(points_m, config))
 
 
 def holes_summary(loops: Sequence[DetectedLoop]) -> list[dict[str, Any]]:

@@ -1,0 +1,24 @@
+# Parameters of the holefill node graph, one section per node name.
+# Read by `ros2 launch holefill.launch.py` (ros2_ws/launch) and by `holefill launch` /
+# `holefill demo` (uav_sim_bridge.evaluation.launcher), which start every node with
+# `--ros-args -r __node:=<section> --params-file <this file>`, so both run the same graph.
+# Per-run values (cloud file, mesh, spawn point, recording path, MAVLink URL) are given on the
+# command line of either tool and override what is here.
+cloud_publisher:
+  ros__parameters:
+    frame_id: map
+hole_detector:
+  ros__parameters: {}
+scan_area_planner:
+  ros__parameters: {}
+gtsp_solver:
+  ros__parameters: {}
+trajectory:
+  ros__parameters: {}
+mavlink_bridge:
+  ros__parameters:
+    connection: "udpin:0.0.0.0:14540"
+scan_recorder:
+  ros__parameters: {}
+uav_sitl:
+  ros__parameters: {}
