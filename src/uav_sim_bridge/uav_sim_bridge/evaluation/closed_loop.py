@@ -1,0 +1,247 @@
+"""The closed loop: detect, plan, solve, fly, record, evaluate; re-detect on the merged cloud.
+
+Beyond the thesis (which planned once): after each flight the recorded scans are merged into
+the cloud, the detector runs again on it and the graph plans only for what is still open,
+until no hole is left, no open hole has a feasible viewpoint, or ``max_rounds`` pass. Every
+number of a round is recomputed from that round's recording.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Protocol
+
+import numpy as np
+import numpy.typing as npt
+
+from holefill.cloud_io import write_ply
+
+from uav_sim_bridge.evaluation.coverage import TruthCoverage, TruthSamples, truth_coverage
+from uav_sim_bridge.evaluation.evaluator import DetectedLoop, Evaluation, EvaluationConfig, evaluate_recording
+from uav_sim_bridge.evaluation.merge import voxel_thin
+from uav_sim_bridge.evaluation.recording import read_recording
+from uav_sim_bridge.evaluation.report import SceneLayers
+
+__all__ = ["GraphDriver", "LoopConfig", "LoopResult", "PlanSummary", "RoundResult", "run_closed_loop"]
+
+
+@dataclass(frozen=True)
+class PlanSummary:
+    """What the planner and the solver produced for one round."""
+
+    clusters: int
+    viewpoints: int
+    waypoints_m: npt.NDArray[np.float64]
+    infeasible_holes: int = 0
+
+
+class GraphDriver(Protocol):
+    """The running node graph, seen from the loop (DDS in the demo, a fake in tests)."""
+
+    def publish_cloud(self, path: Path) -> None:
+        """Make ``path`` the cloud every stage works on (latched ``cloud``)."""
+
+    def wait_holes(self, timeout_s: float) -> list[DetectedLoop]:
+        """The detector's loops for the cloud last published."""
+
+    def wait_plan(self, timeout_s: float) -> PlanSummary:
+        """The clusters and the solved tour for the holes last detected."""
+
+    def fly(self, record_path: Path, timeout_s: float) -> Path:
+        """Fly the current trajectory while recording; the recording's path."""
+
+
+@dataclass(frozen=True)
+class LoopConfig:
+    """Rounds and time limits of the loop, and the evaluation it runs after each flight."""
+
+    max_rounds: int = 3
+    detect_timeout_s: float = 180.0
+    plan_timeout_s: float = 180.0
+    flight_timeout_s: float = 600.0
+    evaluation: EvaluationConfig = field(default_factory=EvaluationConfig)
+
+    def __post_init__(self) -> None:
+        if self.max_rounds < 1:
+            raise ValueError(f"max_rounds must be >= 1, got {self.max_rounds}")
+        for name in ("detect_timeout_s", "plan_timeout_s", "flight_timeout_s"):
+            if getattr(self, name) <= 0:
+                raise ValueError(f"{name} must be positive, got {getattr(self, name)}")
+
+
+@dataclass(frozen=True)
+class RoundResult:
+    """One round: what was detected, planned and flown, and what it filled."""
+
+    index: int
+    holes_detected: int
+    plan: PlanSummary | None
+    evaluation: Evaluation | None
+    truth: TruthCoverage | None
+    stop_reason: str | None
+    timings_s: dict[str, float]
+
+    def to_dict(self) -> dict[str, Any]:
+        """The round's entry of ``report.json``."""
+        ev = self.evaluation
+        rec = ev.recording if ev is not None else None
+        row: dict[str, Any] = {
+            "round": self.index,
+            "holes_detected": self.holes_detected,
+            "holes_filled": ev.holes_closed if ev is not None else 0,
+            "flight_m": rec.poses.length_m if rec is not None and rec.poses is not None else 0.0,
+            "scans": len(rec.scans) if rec is not None else 0,
+            "scans_placed": ev.mapped.scans_used if ev is not None else 0,
+            "points_added": ev.merged.added_count if ev is not None else 0,
+            "clusters": self.plan.clusters if self.plan is not None else 0,
+            "viewpoints": self.plan.viewpoints if self.plan is not None else 0,
+            "waypoints": len(self.plan.waypoints_m) if self.plan is not None else 0,
+            "recording": rec.path if rec is not None else None,
+            "timings_s": dict(self.timings_s),
+        }
+        if ev is not None:
+            row["holes"] = [
+                {"id": h.hole_id, "area_m2": h.area_m2, "fraction_before": h.fraction_before,
+                 "fraction_covered": h.fraction_covered, "points_added": h.points_added, "closed": h.closed}
+                for h in ev.holes
+            ]
+            row["issues"] = list(ev.issues)
+        if self.truth is not None:
+            row["truth_fill_fraction"] = self.truth.fill_fraction
+            row["truth_filled_area_m2"] = self.truth.filled_area_m2
+        if self.stop_reason is not None:
+            row["stop_reason"] = self.stop_reason
+        return row
+
+
+@dataclass(frozen=True)
+class LoopResult:
+    """All rounds, the scans gathered, and the final truth coverage."""
+
+    rounds: tuple[RoundResult, ...]
+    original_m: npt.NDArray[np.float64]
+    scans_m: npt.NDArray[np.float64]
+    truth: TruthCoverage | None
+    final_cloud: Path
+    stop_reason: str
+
+    def to_dict(self) -> dict[str, Any]:
+        """``report.json``: rounds, and the truth part when a truth file was given."""
+        flown = [r for r in self.rounds if r.evaluation is not None]
+        report: dict[str, Any] = {
+            "rounds": [r.to_dict() for r in flown],
+            "stop_reason": self.stop_reason,
+            "final_cloud": str(self.final_cloud),
+            "total": {
+                "flight_m": float(sum(r.to_dict()["flight_m"] for r in flown)),
+                "scans": int(sum(r.to_dict()["scans"] for r in flown)),
+                "points_added": int(len(self.scans_m)),
+            },
+        }
+        if self.rounds and self.rounds[-1].evaluation is None:
+            report["last_round"] = self.rounds[-1].to_dict()
+        if self.truth is not None:
+            report["truth"] = {
+                "reachable_area_m2": self.truth.reachable_area_m2,
+                "filled_area_m2": self.truth.filled_area_m2,
+                "fill_fraction": self.truth.fill_fraction,
+                "unreachable_area_m2": self.truth.unreachable_area_m2,
+                "holes": [
+                    {"id": h.hole_id, "area_m2": h.area_m2, "reachable": h.reachable,
+                     "filled_area_m2": h.filled_area_m2, "fill_fraction": h.fill_fraction}
+                    for h in self.truth.holes
+                ],
+            }
+        return report
+
+    def layers(self, truth: TruthSamples | None, title: str) -> SceneLayers:
+        """Picture layers: survey cloud, every scan, truth (or last detected) holes by fill, paths."""
+        if truth is not None and self.truth is not None:
+            hole_pts, fill = truth.points_m, self.truth.sample_filled.astype(np.float64)
+        else:
+            last = next((r.evaluation for r in reversed(self.rounds) if r.evaluation is not None), None)
+            if last is not None and last.holes:
+                hole_pts = np.concatenate([h.sample_points_m for h in last.holes])
+                fill = np.concatenate([h.sample_covered.astype(np.float64) for h in last.holes])
+            else:
+                hole_pts, fill = np.zeros((0, 3)), np.zeros(0)
+        paths = tuple(
+            r.evaluation.recording.poses.positions_m
+            for r in self.rounds
+            if r.evaluation is not None and r.evaluation.recording.poses is not None
+        )
+        views = [r.plan.waypoints_m for r in self.rounds if r.plan is not None and len(r.plan.waypoints_m)]
+        return SceneLayers(
+            cloud_m=self.original_m, added_m=self.scans_m, hole_points_m=hole_pts, hole_fill=fill,
+            viewpoints_m=np.concatenate(views) if views else np.zeros((0, 3)), flown_paths_m=paths, title=title,
+        )
+
+
+def run_closed_loop(
+    driver: GraphDriver,
+    cloud_path: Path,
+    original_m: npt.NDArray[np.float64],
+    out_dir: Path,
+    config: LoopConfig,
+    *,
+    truth: TruthSamples | None = None,
+    note: Callable[[str], None] = lambda text: None,
+) -> LoopResult:
+    """Run rounds until every hole is closed, none is plannable, or ``max_rounds`` pass."""
+    current_cloud_path = cloud_path
+    current_m = original_m
+    scans_m = np.zeros((0, 3))
+    rounds: list[RoundResult] = []
+    truth_now = truth_coverage(truth, scans_m, config.evaluation.coverage.truth_radius_m) if truth is not None else None
+    stop = f"{config.max_rounds} rounds flown"
+    for index in range(1, config.max_rounds + 1):
+        timings: dict[str, float] = {}
+        began = time.perf_counter()
+        driver.publish_cloud(current_cloud_path)
+        loops = driver.wait_holes(config.detect_timeout_s)
+        timings["detect_s"] = time.perf_counter() - began
+        note(f"round {index}: {len(loops)} holes detected")
+        if not loops:
+            stop = "no hole left to fill"
+            rounds.append(RoundResult(index, 0, None, None, truth_now, stop, timings))
+            break
+        began = time.perf_counter()
+        plan = driver.wait_plan(config.plan_timeout_s)
+        timings["plan_s"] = time.perf_counter() - began
+        note(f"round {index}: {plan.clusters} clusters, {plan.viewpoints} viewpoints, {len(plan.waypoints_m)} waypoints")
+        if plan.clusters == 0 or len(plan.waypoints_m) == 0:
+            stop = "no feasible viewpoint for the open holes"
+            rounds.append(RoundResult(index, len(loops), plan, None, truth_now, stop, timings))
+            break
+        round_dir = out_dir / f"round_{index}"
+        round_dir.mkdir(parents=True, exist_ok=True)
+        began = time.perf_counter()
+        record = driver.fly(round_dir / "flight.mcap", config.flight_timeout_s)
+        timings["flight_s"] = time.perf_counter() - began
+        began = time.perf_counter()
+        recording = read_recording(record)
+        evaluation = evaluate_recording(recording, current_m, loops, config.evaluation)
+        new_scans = evaluation.merged.points_m[evaluation.merged.added_mask]
+        scans_m = np.concatenate([scans_m, new_scans])
+        scans_m = scans_m[voxel_thin(scans_m, config.evaluation.merge.voxel_m)]
+        if truth is not None:
+            truth_now = truth_coverage(truth, scans_m, config.evaluation.coverage.truth_radius_m)
+        current_m = evaluation.merged.points_m
+        current_cloud_path = round_dir / "merged.ply"
+        write_ply(current_cloud_path, current_m)
+        timings["evaluate_s"] = time.perf_counter() - began
+        fill = f", truth fill {100 * truth_now.fill_fraction:.1f}%" if truth_now is not None else ""
+        note(
+            f"round {index}: flew {recording.poses.length_m if recording.poses else 0.0:.1f} m, "
+            f"{len(recording.scans)} scans, {evaluation.holes_closed}/{len(loops)} holes closed{fill}"
+        )
+        for issue in evaluation.issues:
+            note(f"round {index}: {issue}")
+        rounds.append(RoundResult(index, len(loops), plan, evaluation, truth_now, None, timings))
+        if evaluation.mapped.scans_used == 0:
+            stop = "the flight recorded no usable scan"
+            break
+    return LoopResult(tuple(rounds), original_m, scans_m, truth_now, current_cloud_path, stop)
