@@ -123,3 +123,9 @@ def pillar_factory() -> Callable[..., npt.NDArray[np.float64]]:
 def default_room() -> Room:
     """10 x 8 x 3 m room with a 1.5 x 1 m hole in the wall x = 10 (y 3..4.5, z 1..2)."""
     return make_room()
+
+
+@pytest.fixture
+def box_factory() -> Callable[[tuple[float, float, float]], npt.NDArray[np.float64]]:
+    """Points on the faces of a box at the origin: ``box_factory((sx, sy, sz))``."""
+    return box_surfaces

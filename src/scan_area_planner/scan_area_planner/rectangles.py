@@ -97,8 +97,9 @@ def split_rectangle(
 ) -> list[Rectangle]:
     """Tile ``rect`` into equal rectangles no larger than the footprint (thesis 4.2.2).
 
-    With the hole's ordered ``boundary_m`` given, tiles that hold no boundary point and whose
-    centre and corners all lie outside the boundary polygon are dropped: nothing to scan there.
+    With the hole's ordered ``boundary_m`` given, tiles that hold no boundary point strictly
+    inside and whose centre and (inset) corners lie outside the boundary polygon are dropped:
+    nothing to scan there.
     """
     nu = max(1, math.ceil(2.0 * rect.half_width_m / footprint_width_m - 1e-9))
     nv = max(1, math.ceil(2.0 * rect.half_height_m / footprint_height_m - 1e-9))
@@ -115,11 +116,10 @@ def split_rectangle(
             cu = -rect.half_width_m + (2 * i + 1) * tile_hw
             cv = -rect.half_height_m + (2 * j + 1) * tile_hh
             if uv is not None and polygon is not None and (nu > 1 or nv > 1):
-                eps = 1e-9
-                inside = (np.abs(uv[:, 0] - cu) <= tile_hw + eps) & (np.abs(uv[:, 1] - cv) <= tile_hh + eps)
+                hw, hh = 0.99 * tile_hw, 0.99 * tile_hh
+                inside = (np.abs(uv[:, 0] - cu) < hw) & (np.abs(uv[:, 1] - cv) < hh)
                 probes = np.array(
-                    [[cu, cv], [cu - tile_hw, cv - tile_hh], [cu + tile_hw, cv - tile_hh],
-                     [cu + tile_hw, cv + tile_hh], [cu - tile_hw, cv + tile_hh]]
+                    [[cu, cv], [cu - hw, cv - hh], [cu + hw, cv - hh], [cu + hw, cv + hh], [cu - hw, cv + hh]]
                 )
                 if not inside.any() and not polygon.contains_points(probes).any():
                     continue
