@@ -10,6 +10,8 @@ import pytest
 
 from holefill.cli import main
 
+from uav_sim_bridge.scene.truth import Hole, Truth
+
 from .conftest import hole_loop, hover_recording, write_recording
 
 
@@ -17,11 +19,15 @@ from .conftest import hole_loop, hover_recording, write_recording
 def inputs(tmp_path: Path, wall) -> Path:
     np.save(tmp_path / "cloud.npy", wall.cloud_m)
     (tmp_path / "holes.json").write_text(json.dumps({"holes": [{"id": 7, "boundary": hole_loop().tolist()}]}))
-    ids = np.full(len(wall.truth_m), 0, np.int64)
-    np.savez(
-        tmp_path / "truth.npz", samples=wall.truth_m, sample_hole=ids, hole_ids=np.array([0]),
-        hole_area_m2=np.array([1.0]), hole_reachable=np.array([True]),
-    )
+    n = len(wall.truth_m)
+    hole = Hole(id=0, area_m2=n * 1e-4, reachable_area_m2=n * 1e-4, reachable=True, sample_count=n, boundary_count=0,
+                centroid_m=tuple(wall.truth_m.mean(axis=0)))
+    Truth(
+        samples_m=np.concatenate([wall.truth_m, wall.cloud_m[:10]]), sample_normals=np.zeros((n + 10, 3)),
+        sample_area_m2=np.full(n + 10, 1e-4), sample_hole=np.concatenate([np.zeros(n, np.int64), np.full(10, -1)]),
+        sample_reachable=np.ones(n + 10, bool), boundary_m=np.zeros((0, 3)), boundary_hole=np.zeros(0, np.int64),
+        holes=(hole,), summary={},
+    ).save(tmp_path)
     return tmp_path
 
 

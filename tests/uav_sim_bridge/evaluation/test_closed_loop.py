@@ -46,7 +46,7 @@ class FakeGraph:
 
 
 def _truth(wall) -> TruthSamples:
-    return TruthSamples(wall.truth_m, np.zeros(len(wall.truth_m), np.int64), np.full(len(wall.truth_m), 1e-4), frozenset({0}), {})
+    return TruthSamples(wall.truth_m, np.zeros(len(wall.truth_m), np.int64), np.full(len(wall.truth_m), 1e-4), np.ones(len(wall.truth_m), bool))
 
 
 def test_loop_refills_until_the_hole_is_gone(tmp_path: Path, wall) -> None:

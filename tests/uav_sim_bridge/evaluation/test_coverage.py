@@ -39,7 +39,7 @@ def test_points_far_off_the_plane_do_not_cover(wall) -> None:
 
 def _truth(wall, reachable: frozenset[int]) -> TruthSamples:
     ids = np.where(wall.truth_m[:, 0] < 0.0, 1, 2).astype(np.int64)
-    return TruthSamples(wall.truth_m, ids, np.full(len(ids), 1e-4), reachable, {})
+    return TruthSamples(wall.truth_m, ids, np.full(len(ids), 1e-4), np.isin(ids, list(reachable)))
 
 
 def test_truth_fill_counts_only_reachable_area(wall) -> None:
@@ -49,6 +49,7 @@ def test_truth_fill_counts_only_reachable_area(wall) -> None:
     assert cov.fill_fraction == pytest.approx(1.0)
     assert cov.unreachable_area_m2 > 0
     assert [h.fill_fraction for h in cov.holes] == pytest.approx([1.0, 0.0], abs=0.05)
+    assert cov.holes[1].reachable_area_m2 == 0.0
 
 
 def test_truth_fill_of_half_the_hole(wall) -> None:

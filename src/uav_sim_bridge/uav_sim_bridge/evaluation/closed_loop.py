@@ -150,7 +150,7 @@ class LoopResult:
                 "fill_fraction": self.truth.fill_fraction,
                 "unreachable_area_m2": self.truth.unreachable_area_m2,
                 "holes": [
-                    {"id": h.hole_id, "area_m2": h.area_m2, "reachable": h.reachable,
+                    {"id": h.hole_id, "area_m2": h.area_m2, "reachable_area_m2": h.reachable_area_m2,
                      "filled_area_m2": h.filled_area_m2, "fill_fraction": h.fill_fraction}
                     for h in self.truth.holes
                 ],

@@ -162,30 +162,29 @@ def hole_coverage(
 
 @dataclass(frozen=True)
 class TruthSamples:
-    """Unseen surface samples of the truth holes: positions, hole id, area each, reachability."""
+    """Unseen surface samples of the truth holes: positions, hole id, area and reachability each."""
 
     points_m: npt.NDArray[np.float64]
     hole_id: npt.NDArray[np.int64]
     area_m2: npt.NDArray[np.float64]
-    reachable_holes: frozenset[int]
-    hole_area_m2: dict[int, float]
+    reachable: npt.NDArray[np.bool_]
 
     def __post_init__(self) -> None:
         n = len(self.points_m)
-        if self.points_m.shape != (n, 3) or len(self.hole_id) != n or len(self.area_m2) != n:
+        if self.points_m.shape != (n, 3) or not (len(self.hole_id) == len(self.area_m2) == len(self.reachable) == n):
             raise ValueError(
-                f"truth samples need N x 3 points with N ids and areas, got {self.points_m.shape}, "
-                f"{len(self.hole_id)}, {len(self.area_m2)}"
+                f"truth samples need N x 3 points with N ids, areas and reachability flags, got {self.points_m.shape}, "
+                f"{len(self.hole_id)}, {len(self.area_m2)}, {len(self.reachable)}"
             )
 
 
 @dataclass(frozen=True)
 class TruthHoleCoverage:
-    """One truth hole: its area, reachability and how much of it the scans now cover."""
+    """One truth hole: its area, the part a drone can reach, and how much of that is now covered."""
 
     hole_id: int
     area_m2: float
-    reachable: bool
+    reachable_area_m2: float
     filled_area_m2: float
     fill_fraction: float
 
@@ -203,32 +202,30 @@ class TruthCoverage:
 
 
 def truth_coverage(truth: TruthSamples, scan_points_m: npt.NDArray[np.float64], radius_m: float) -> TruthCoverage:
-    """Which unseen truth samples a scan point now lies within ``radius_m`` of, and the areas."""
+    """Which unseen truth samples a scan point now lies within ``radius_m`` of, and the areas.
+
+    Only reachable samples count toward the fill fraction: filled reachable area / reachable area.
+    """
     filled = np.zeros(len(truth.points_m), dtype=bool)
     if len(scan_points_m) and len(truth.points_m):
         distance, _ = cKDTree(scan_points_m).query(truth.points_m, k=1, distance_upper_bound=radius_m)
         filled = np.isfinite(distance)
-    ids = np.unique(truth.hole_id)
-    total = np.bincount(np.searchsorted(ids, truth.hole_id), weights=truth.area_m2, minlength=len(ids))
-    got = np.bincount(np.searchsorted(ids, truth.hole_id), weights=truth.area_m2 * filled, minlength=len(ids))
-    holes: list[TruthHoleCoverage] = []
-    reachable_area = filled_area = unreachable_area = 0.0
-    for i, hid in enumerate(ids.tolist()):
-        area = float(truth.hole_area_m2.get(int(hid), total[i]))
-        scale = area / total[i] if total[i] > 0 else 0.0
-        filled_i = float(got[i]) * scale
-        reachable = int(hid) in truth.reachable_holes
-        holes.append(TruthHoleCoverage(int(hid), area, reachable, filled_i, filled_i / area if area > 0 else 0.0))
-        if reachable:
-            reachable_area += area
-            filled_area += filled_i
-        else:
-            unreachable_area += area
+    ids, slot = np.unique(truth.hole_id, return_inverse=True)
+    reach_area = truth.area_m2 * truth.reachable
+    total = np.bincount(slot, weights=truth.area_m2, minlength=len(ids))
+    reach = np.bincount(slot, weights=reach_area, minlength=len(ids))
+    got = np.bincount(slot, weights=reach_area * filled, minlength=len(ids))
+    holes = tuple(
+        TruthHoleCoverage(int(h), float(total[i]), float(reach[i]), float(got[i]), float(got[i] / reach[i]) if reach[i] > 0 else 0.0)
+        for i, h in enumerate(ids.tolist())
+    )
+    reachable_area = float(reach_area.sum())
+    filled_area = float((reach_area * filled).sum())
     return TruthCoverage(
         reachable_area_m2=reachable_area,
         filled_area_m2=filled_area,
         fill_fraction=filled_area / reachable_area if reachable_area > 0 else 1.0,
-        unreachable_area_m2=unreachable_area,
-        holes=tuple(holes),
+        unreachable_area_m2=float(truth.area_m2.sum()) - reachable_area,
+        holes=holes,
         sample_filled=filled,
     )

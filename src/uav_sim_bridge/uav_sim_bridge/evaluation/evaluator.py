@@ -112,7 +112,7 @@ class Evaluation:
                     {
                         "id": t.hole_id,
                         "area_m2": t.area_m2,
-                        "reachable": t.reachable,
+                        "reachable_area_m2": t.reachable_area_m2,
                         "filled_area_m2": t.filled_area_m2,
                         "fill_fraction": t.fill_fraction,
                     }
