@@ -1,0 +1,222 @@
+"""Drive the running node graph over DDS: the :class:`GraphDriver` of the demo and the loop.
+
+An rclpy node of its own (own context, the graph's domain) listens on the latched stage
+topics, republishes the cloud through ``cloud_publisher``'s ``cloud_file`` parameter, starts
+the recorder for each flight, starts the flight (``uav/start``) and waits for it to end
+(``uav/state``). "New" results are those received after the request that caused them.
+"""
+
+from __future__ import annotations
+
+import json
+import threading
+import time
+from collections.abc import Callable
+from pathlib import Path
+from types import TracebackType
+from typing import Any
+
+import numpy as np
+
+from uav_sim_bridge.evaluation.closed_loop import PlanSummary
+from uav_sim_bridge.evaluation.errors import GraphError
+from uav_sim_bridge.evaluation.evaluator import DetectedLoop
+from uav_sim_bridge.evaluation.holes_io import loops_from_boundary_arrays
+from uav_sim_bridge.evaluation.process_graph import NodeSpec, ProcessGraph
+
+__all__ = ["DdsGraphDriver", "flight_finished"]
+
+#: ``uav/state`` values (of "state", "phase", "mode" or "status") that mean the flight is over.
+_DONE = {"done", "complete", "completed", "finished", "landed", "mission_complete", "idle_after_mission"}
+_FAILED = {"aborted", "abort", "failed", "crashed", "crash", "error"}
+
+
+def flight_finished(state: dict[str, Any]) -> str | None:
+    """``"done"`` or ``"failed: ..."`` when a ``uav/state`` JSON says the flight ended, else ``None``."""
+    for key in ("state", "phase", "mission_state", "status"):
+        value = str(state.get(key, "")).lower()
+        if value in _DONE:
+            return "done"
+        if value in _FAILED:
+            return f"failed: {state.get('reason') or state.get('fault') or value}"
+    if state.get("mission_complete") is True or state.get("finished") is True:
+        return "done"
+    return None
+
+
+class _Latest:
+    """The last message on a topic and how many arrived, updated from the spin thread."""
+
+    def __init__(self) -> None:
+        self.msg: Any = None
+        self.count = 0
+
+    def __call__(self, msg: Any) -> None:
+        self.msg = msg
+        self.count += 1
+
+
+class DdsGraphDriver:
+    """The loop's view of a :class:`ProcessGraph`; a context manager for its rclpy node."""
+
+    def __init__(self, graph: ProcessGraph, recorder: Callable[[Path], NodeSpec], *, start_delay_s: float = 2.0) -> None:
+        self.graph = graph
+        self._recorder = recorder
+        self._start_delay_s = start_delay_s
+        self._topics: dict[str, _Latest] = {}
+        self._stop = threading.Event()
+        self._marks: dict[str, int] = {}
+        self.states: list[dict[str, Any]] = []
+
+    def __enter__(self) -> DdsGraphDriver:
+        import rclpy
+        from nav_msgs.msg import Path as PathMsg
+        from rclpy.context import Context
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+        from sensor_msgs.msg import PointCloud2
+        from std_msgs.msg import String
+
+        from holefill.qos import LATCHED_QOS
+
+        self._context = Context()
+        rclpy.init(context=self._context, domain_id=self.graph.domain_id)
+        self.node = rclpy.create_node("holefill_conductor", context=self._context)
+        for topic, kind in (
+            ("holes/boundaries", PointCloud2),
+            ("scan_areas/clusters", PointCloud2),
+            ("tour/waypoints", PathMsg),
+            ("uav/trajectory", PathMsg),
+        ):
+            self._topics[topic] = _Latest()
+            self.node.create_subscription(kind, topic, self._topics[topic], LATCHED_QOS)
+        self._topics["uav/state"] = _Latest()
+        self.node.create_subscription(
+            String, "uav/state", self._on_state, QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
+        )
+        self._executor = SingleThreadedExecutor(context=self._context)
+        self._executor.add_node(self.node)
+        self._thread = threading.Thread(target=self._spin, daemon=True)
+        self._thread.start()
+        return self
+
+    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None) -> None:
+        self._stop.set()
+        self._thread.join(timeout=5.0)
+        self._executor.shutdown()
+        self.node.destroy_node()
+        self._context.try_shutdown()
+
+    def _spin(self) -> None:
+        while not self._stop.is_set() and self._context.ok():
+            self._executor.spin_once(timeout_sec=0.05)
+
+    def _on_state(self, msg: Any) -> None:
+        try:
+            state = json.loads(msg.data)
+        except ValueError:
+            state = {"state": msg.data}
+        if isinstance(state, dict):
+            self.states.append(state)
+        self._topics["uav/state"](msg)
+
+    def _wait_new(self, topic: str, since: int, timeout_s: float) -> Any:
+        deadline = time.monotonic() + timeout_s
+        latest = self._topics[topic]
+        while latest.count <= since:
+            self.graph.check()
+            if time.monotonic() > deadline:
+                raise GraphError(f"no new message on {topic} within {timeout_s:.0f} s")
+            time.sleep(0.05)
+        return latest.msg
+
+    def publish_cloud(self, path: Path) -> None:
+        """Point ``cloud_publisher`` at ``path`` (its ``cloud_file`` parameter) and remember the counts."""
+        from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+        from rcl_interfaces.srv import SetParameters
+
+        self._marks = {t: v.count for t, v in self._topics.items()}
+        client = self.node.create_client(SetParameters, "cloud_publisher/set_parameters")
+        try:
+            if not client.wait_for_service(timeout_sec=30.0):
+                raise GraphError("cloud_publisher/set_parameters is not offered (is cloud_publisher running?)")
+            value = ParameterValue(type=ParameterType.PARAMETER_STRING, string_value=str(path))
+            future = client.call_async(SetParameters.Request(parameters=[Parameter(name="cloud_file", value=value)]))
+            deadline = time.monotonic() + 120.0
+            while not future.done():
+                self.graph.check()
+                if time.monotonic() > deadline:
+                    raise GraphError("cloud_publisher did not answer set_parameters within 120 s")
+                time.sleep(0.05)
+            result = future.result().results[0]
+            if not result.successful:
+                raise GraphError(f"cloud_publisher refused {path}: {result.reason}")
+        finally:
+            self.node.destroy_client(client)
+
+    def wait_holes(self, timeout_s: float) -> list[DetectedLoop]:
+        """The loops of the first ``holes/boundaries`` received after the last cloud."""
+        from holefill.pointcloud2 import pointcloud2_to_arrays
+
+        msg = self._wait_new("holes/boundaries", self._marks.get("holes/boundaries", 0), timeout_s)
+        points, fields = pointcloud2_to_arrays(msg)
+        if len(points) == 0:
+            return []
+        return loops_from_boundary_arrays(points, fields["hole_id"], fields["order"])
+
+    def wait_plan(self, timeout_s: float) -> PlanSummary:
+        """Clusters of the new plan, then (if any) the new tour and trajectory."""
+        from holefill.pointcloud2 import pointcloud2_to_arrays
+
+        msg = self._wait_new("scan_areas/clusters", self._marks.get("scan_areas/clusters", 0), timeout_s)
+        points, fields = pointcloud2_to_arrays(msg)
+        clusters = int(len(np.unique(fields["cluster_id"]))) if len(points) else 0
+        if clusters == 0:
+            return PlanSummary(0, 0, np.zeros((0, 3)))
+        tour = self._wait_new("tour/waypoints", self._marks.get("tour/waypoints", 0), timeout_s)
+        self._wait_new("uav/trajectory", self._marks.get("uav/trajectory", 0), timeout_s)
+        waypoints = np.array(
+            [[p.pose.position.x, p.pose.position.y, p.pose.position.z] for p in tour.poses], dtype=np.float64
+        ).reshape(-1, 3)
+        return PlanSummary(clusters, len(points), waypoints)
+
+    def fly(self, record_path: Path, timeout_s: float) -> Path:
+        """Start the recorder, start the flight, wait until ``uav/state`` says it ended, stop recording."""
+        from std_srvs.srv import Trigger
+
+        spec = self._recorder(record_path)
+        self.graph.start(spec.name, spec)
+        try:
+            time.sleep(self._start_delay_s)
+            client = self.node.create_client(Trigger, "uav/start")
+            try:
+                if not client.wait_for_service(timeout_sec=30.0):
+                    raise GraphError("uav/start is not offered (is mavlink_bridge running?)")
+                seen = len(self.states)
+                future = client.call_async(Trigger.Request())
+                deadline = time.monotonic() + 60.0
+                while not future.done():
+                    self.graph.check()
+                    if time.monotonic() > deadline:
+                        raise GraphError("uav/start did not answer within 60 s")
+                    time.sleep(0.05)
+                answer = future.result()
+                if not answer.success:
+                    raise GraphError(f"the bridge refused to start the flight: {answer.message}")
+            finally:
+                self.node.destroy_client(client)
+            deadline = time.monotonic() + timeout_s
+            while True:
+                self.graph.check()
+                ended = next((flight_finished(s) for s in self.states[seen:] if flight_finished(s)), None)
+                if ended == "done":
+                    break
+                if ended is not None:
+                    raise GraphError(f"the flight ended badly ({ended}); see {self.graph.log_path('mavlink_bridge')}")
+                if time.monotonic() > deadline:
+                    raise GraphError(f"the flight did not finish within {timeout_s:.0f} s")
+                time.sleep(0.1)
+            time.sleep(1.0)
+        finally:
+            self.graph.stop(spec.name)
+        return record_path
