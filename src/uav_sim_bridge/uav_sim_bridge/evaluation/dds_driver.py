@@ -120,15 +120,22 @@ class DdsGraphDriver:
             self.states.append(state)
         self._topics["uav/state"](msg)
 
-    def _wait_new(self, topic: str, since: int, timeout_s: float) -> Any:
+    def _wait_new(
+        self, topic: str, since: int, timeout_s: float, accept: Callable[[Any], bool] = lambda msg: True
+    ) -> Any:
+        """The first message on ``topic`` after the ``since``-th that ``accept`` takes."""
         deadline = time.monotonic() + timeout_s
         latest = self._topics[topic]
-        while latest.count <= since:
+        checked = since
+        while True:
             self.graph.check()
+            if latest.count > checked:
+                msg, checked = latest.msg, latest.count
+                if accept(msg):
+                    return msg
             if time.monotonic() > deadline:
                 raise GraphError(f"no new message on {topic} within {timeout_s:.0f} s")
             time.sleep(0.05)
-        return latest.msg
 
     def publish_cloud(self, path: Path) -> None:
         """Point ``cloud_publisher`` at ``path`` (its ``cloud_file`` parameter) and remember the counts."""
@@ -159,13 +166,20 @@ class DdsGraphDriver:
         from holefill.pointcloud2 import pointcloud2_to_arrays
 
         msg = self._wait_new("holes/boundaries", self._marks.get("holes/boundaries", 0), timeout_s)
+        for topic in ("scan_areas/clusters", "tour/waypoints"):
+            self._marks[topic] = self._topics[topic].count
         points, fields = pointcloud2_to_arrays(msg)
         if len(points) == 0:
             return []
         return loops_from_boundary_arrays(points, fields["hole_id"], fields["order"])
 
     def wait_plan(self, timeout_s: float) -> PlanSummary:
-        """Clusters of the new plan, then (if any) the new tour and trajectory."""
+        """The first plan after the holes, then the tour through its viewpoints and its trajectory.
+
+        A tour counts only when each waypoint is a viewpoint of that plan, a trajectory only
+        when it passes each waypoint (within 0.3 m), so results still on their way from the
+        previous cloud are never taken for this round's.
+        """
         from holefill.pointcloud2 import pointcloud2_to_arrays
 
         msg = self._wait_new("scan_areas/clusters", self._marks.get("scan_areas/clusters", 0), timeout_s)
@@ -173,11 +187,23 @@ class DdsGraphDriver:
         clusters = int(len(np.unique(fields["cluster_id"]))) if len(points) else 0
         if clusters == 0:
             return PlanSummary(0, 0, np.zeros((0, 3)))
-        tour = self._wait_new("tour/waypoints", self._marks.get("tour/waypoints", 0), timeout_s)
-        self._wait_new("uav/trajectory", self._marks.get("uav/trajectory", 0), timeout_s)
-        waypoints = np.array(
-            [[p.pose.position.x, p.pose.position.y, p.pose.position.z] for p in tour.poses], dtype=np.float64
-        ).reshape(-1, 3)
+
+        def positions(path: Any) -> np.ndarray:
+            return np.array([[p.pose.position.x, p.pose.position.y, p.pose.position.z] for p in path.poses],
+                            dtype=np.float64).reshape(-1, 3)
+
+        def near_all(query: np.ndarray, pool: np.ndarray, tol_m: float) -> bool:
+            if len(query) == 0 or len(pool) == 0:
+                return False
+            from scipy.spatial import cKDTree
+
+            distance, _ = cKDTree(pool).query(query, k=1)
+            return bool(np.all(distance <= tol_m))
+
+        since = self._marks.get("tour/waypoints", 0)
+        tour = self._wait_new("tour/waypoints", since, timeout_s, lambda m: near_all(positions(m), points, 1e-3))
+        waypoints = positions(tour)
+        self._wait_new("uav/trajectory", 0, timeout_s, lambda m: near_all(waypoints, positions(m), 0.3))
         return PlanSummary(clusters, len(points), waypoints)
 
     def fly(self, record_path: Path, timeout_s: float) -> Path:
