@@ -176,7 +176,7 @@ class DdsGraphDriver:
     def wait_plan(self, timeout_s: float) -> PlanSummary:
         """The first plan after the holes, then the tour through its viewpoints and its trajectory.
 
-        A tour counts only when each waypoint is a viewpoint of that plan, a trajectory only
+        A tour counts only when each waypoint (but a start point) is a viewpoint of that plan, a trajectory only
         when it passes each waypoint (within 0.3 m), so results still on their way from the
         previous cloud are never taken for this round's.
         """
@@ -192,16 +192,16 @@ class DdsGraphDriver:
             return np.array([[p.pose.position.x, p.pose.position.y, p.pose.position.z] for p in path.poses],
                             dtype=np.float64).reshape(-1, 3)
 
-        def near_all(query: np.ndarray, pool: np.ndarray, tol_m: float) -> bool:
+        def near_all(query: np.ndarray, pool: np.ndarray, tol_m: float, extra: int = 0) -> bool:
             if len(query) == 0 or len(pool) == 0:
                 return False
             from scipy.spatial import cKDTree
 
             distance, _ = cKDTree(pool).query(query, k=1)
-            return bool(np.all(distance <= tol_m))
+            return int(np.sum(distance > tol_m)) <= min(extra, len(query) - 1)
 
         since = self._marks.get("tour/waypoints", 0)
-        tour = self._wait_new("tour/waypoints", since, timeout_s, lambda m: near_all(positions(m), points, 1e-3))
+        tour = self._wait_new("tour/waypoints", since, timeout_s, lambda m: near_all(positions(m), points, 1e-3, extra=1))
         waypoints = positions(tour)
         self._wait_new("uav/trajectory", 0, timeout_s, lambda m: near_all(waypoints, positions(m), 0.3))
         return PlanSummary(clusters, len(points), waypoints)

@@ -1,0 +1,77 @@
+"""Benchmark of `holefill demo`: truth holes, holes detected, reachable truth-hole area filled.
+
+For each seed of the default scene kind, runs the whole closed loop (separate node processes
+over DDS) and reports, next to each other in one run, the thesis' single plan (after round 1)
+and the closed loop (after all rounds). Targets: >= 90% after round 1, >= 98% after the loop,
+the whole demo within 10 minutes on 2 cores. Writes bench/results/demo.json.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+from holefill.progress import Progress
+
+from uav_sim_bridge.evaluation.demo import DemoSettings, run_demo
+from uav_sim_bridge.evaluation.errors import EvaluationError
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
+    parser.add_argument("--iterations", type=int, default=3)
+    parser.add_argument("--out", type=Path, default=Path("/tmp/holefill_bench_demo"))
+    parser.add_argument("--domain-id", type=int, default=61)
+    parser.add_argument("--speed-factor", type=float, default=5.0)
+    args = parser.parse_args()
+    rows = []
+    for seed in args.seeds:
+        began = time.perf_counter()
+        try:
+            report = run_demo(
+                DemoSettings(out_dir=args.out / f"seed_{seed}", seed=seed, iterations=args.iterations,
+                             speed_factor=args.speed_factor, domain_id=args.domain_id + seed),
+                Progress(True),
+            )
+        except EvaluationError as exc:
+            rows.append({"seed": seed, "error": str(exc), "seconds": time.perf_counter() - began})
+            print(f"seed {seed}: failed: {exc}", file=sys.stderr)
+            continue
+        rounds = report["rounds"]
+        rows.append(
+            {
+                "seed": seed,
+                "truth_holes": report["scene"]["truth_holes"],
+                "reachable_truth_holes": report["scene"]["reachable_truth_holes"],
+                "holes_detected": rounds[0]["holes_detected"] if rounds else report.get("last_round", {}).get("holes_detected", 0),
+                "reachable_area_m2": report["truth"]["reachable_area_m2"],
+                "fill_after_round_1": rounds[0].get("truth_fill_fraction", 0.0) if rounds else 0.0,
+                "fill_after_loop": report["truth"]["fill_fraction"],
+                "rounds": len(rounds),
+                "flight_m": report["total"]["flight_m"],
+                "stop_reason": report["stop_reason"],
+                "seconds": time.perf_counter() - began,
+            }
+        )
+    print(f"{'seed':>4} {'truth':>6} {'reach':>6} {'detect':>6} {'area_m2':>8} {'round1':>7} {'loop':>7} {'rounds':>6} {'flight_m':>8} {'time_s':>7}")
+    for r in rows:
+        if "error" in r:
+            print(f"{r['seed']:4d}  failed after {r['seconds']:.0f} s: {r['error'][:90]}")
+            continue
+        print(f"{r['seed']:4d} {r['truth_holes']:6d} {r['reachable_truth_holes']:6d} {r['holes_detected']:6d} "
+              f"{r['reachable_area_m2']:8.2f} {100 * r['fill_after_round_1']:6.1f}% {100 * r['fill_after_loop']:6.1f}% "
+              f"{r['rounds']:6d} {r['flight_m']:8.1f} {r['seconds']:7.0f}")
+    out = Path(__file__).resolve().parent / "results" / "demo.json"
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps({"targets": {"fill_after_round_1": 0.9, "fill_after_loop": 0.98, "seconds": 600},
+                               "iterations": args.iterations, "rows": rows}, indent=2) + "\n")
+    print(f"wrote {out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
