@@ -1,7 +1,6 @@
 import math
 
 import pytest
-
 from scan_area_planner.config import PlannerConfig, SensorModel
 
 

@@ -1,6 +1,5 @@
 import numpy as np
 import pytest
-
 from scan_area_planner.errors import PlannerError
 from scan_area_planner.occupancy import build_occupancy, segments_blocked
 

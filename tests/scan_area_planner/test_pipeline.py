@@ -1,6 +1,5 @@
 import numpy as np
 import pytest
-
 from scan_area_planner.config import PlannerConfig, SensorModel
 from scan_area_planner.errors import PlannerError
 from scan_area_planner.pipeline import HoleInput, plan_scan_areas

@@ -1,5 +1,4 @@
 import numpy as np
-
 from scan_area_planner.plane_fit import fit_hole_planes, is_degenerate, ransac_plane
 
 KW = dict(iterations=300, threshold_m=0.03, planar_inlier_ratio=0.85, max_planes=3, min_plane_points=6)

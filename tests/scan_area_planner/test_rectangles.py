@@ -1,6 +1,5 @@
 import numpy as np
 import pytest
-
 from scan_area_planner.rectangles import bounding_rectangle, plane_basis, split_rectangle
 
 

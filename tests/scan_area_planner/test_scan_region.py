@@ -2,7 +2,6 @@ import math
 
 import numpy as np
 import pytest
-
 from scan_area_planner.rectangles import Rectangle
 from scan_area_planner.scan_region import RegionLimits, ray_intervals, region_contains, sample_region_boundary
 

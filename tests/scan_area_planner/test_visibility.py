@@ -1,7 +1,6 @@
 import math
 
 import numpy as np
-
 from scan_area_planner.config import SensorModel
 from scan_area_planner.visibility import in_field_of_view, pointing
 

@@ -45,7 +45,7 @@ def _walk_blocked(
         t_max = np.empty(3)
         t_delta = np.empty(3)
         for k in range(3):
-            idx[k] = int(math.floor(p0[k]))
+            idx[k] = math.floor(p0[k])
             if d[k] > 0.0:
                 step[k] = 1
                 t_delta[k] = 1.0 / d[k]

@@ -29,6 +29,7 @@ __all__ = [
     "fibonacci_hemisphere",
     "ray_intervals",
     "region_contains",
+    "region_outline",
     "sample_region_boundary",
 ]
 
@@ -90,7 +91,7 @@ def ray_intervals(
     with np.errstate(divide="ignore", invalid="ignore"):
         t_inc = np.where(quad > 0.0, (lin + np.sqrt(lin * lin + quad * r2)) / quad, np.inf)
     lo = np.zeros(len(directions_local))
-    hi = np.where(wz > 0.0, limits.d_min_m / np.maximum(wz, 1e-12), np.inf)
+    hi = (limits.d_min_m + a + b) / np.maximum(wz, 1e-9)
     for _ in range(_BISECTION_STEPS):
         mid = 0.5 * (lo + hi)
         near2 = np.maximum(mid * wx - a, 0.0) ** 2 + np.maximum(mid * wy - b, 0.0) ** 2 + (mid * wz) ** 2
@@ -136,3 +137,25 @@ def sample_region_boundary(
         t = lo + f * (hi - lo)
         chunks.append(rect.center_m + (dirs * t[:, None]) @ basis)
     return np.vstack(chunks)
+
+
+def region_outline(rect: Rectangle, limits: RegionLimits, *, count: int = 48) -> list[npt.NDArray[np.float64]]:
+    """Closed outlines (map ENU) of the region in the rectangle's two central cross-sections.
+
+    Each outline runs out along the inner boundary and back along the outer one, for drawing.
+    """
+    basis = np.stack([rect.u_axis, rect.v_axis, rect.normal])
+    angles = np.linspace(0.0, math.pi, count)
+    outlines = []
+    for axis in (0, 1):
+        dirs = np.zeros((count, 3))
+        dirs[:, axis] = np.cos(angles)
+        dirs[:, 2] = np.sin(angles)
+        t_in, t_out = ray_intervals(rect, dirs, limits)
+        ok = t_in <= t_out
+        if not ok.any():
+            continue
+        inner = rect.center_m + (dirs[ok] * t_in[ok, None]) @ basis
+        outer = rect.center_m + (dirs[ok] * t_out[ok, None]) @ basis
+        outlines.append(np.vstack([inner, outer[::-1], inner[:1]]))
+    return outlines
