@@ -17,6 +17,7 @@ import numpy as np
 from numba import njit
 
 __all__ = [
+    "cluster_neighbors",
     "cluster_optimize",
     "edge_cost",
     "insertion_pass",
@@ -27,7 +28,7 @@ __all__ = [
 ]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def edge_cost(D, X, zin, i, j):  # type: ignore[no-untyped-def]
     """Cost of the edge from node i to node j."""
     if D.shape[0] > 0:
@@ -65,77 +66,122 @@ def _prefix(D, X, zin, t, fwd, bwd):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True)
-def two_opt_pass(D, X, zin, t, eps):  # type: ignore[no-untyped-def]
-    """First-improvement 2-opt (segment reversal) until no move gains; returns whether any did."""
+def cluster_neighbors(D, X, zin, members, offsets, k):  # type: ignore[no-untyped-def]
+    """The k nearest other clusters of each cluster by the cheapest edge either way, (m, k)."""
+    m = offsets.size - 1
+    k = min(k, m - 1)
+    dist = np.full((m, m), np.inf)
+    for a in range(m):
+        for b in range(a + 1, m):
+            best = np.inf
+            for ui in range(offsets[a], offsets[a + 1]):
+                u = members[ui]
+                for vi in range(offsets[b], offsets[b + 1]):
+                    v = members[vi]
+                    d = min(edge_cost(D, X, zin, u, v), edge_cost(D, X, zin, v, u))
+                    if d < best:
+                        best = d
+            dist[a, b] = best
+            dist[b, a] = best
+    nbr = np.empty((m, max(k, 0)), dtype=np.int64)
+    for a in range(m):
+        order = np.argsort(dist[a], kind="mergesort")
+        w = 0
+        for b in order:
+            if w >= k:
+                break
+            if b != a:
+                nbr[a, w] = b
+                w += 1
+    return nbr
+
+
+@njit(cache=True)
+def _positions(t, cluster_of, pos):  # type: ignore[no-untyped-def]
+    for k in range(t.size):
+        pos[cluster_of[t[k]]] = k
+
+
+@njit(cache=True)
+def _two_opt_delta(D, X, zin, t, fwd, bwd, i, j):  # type: ignore[no-untyped-def]
+    """Gain of reversing t[i+1..j] (0 <= i, i + 2 <= j < m)."""
+    m = t.size
+    a = t[i]
+    a2 = t[i + 1]
+    b = t[j]
+    b2 = t[(j + 1) % m]
+    return (edge_cost(D, X, zin, a, b) + edge_cost(D, X, zin, a2, b2)
+            - edge_cost(D, X, zin, a, a2) - edge_cost(D, X, zin, b, b2)
+            + (bwd[j] - bwd[i + 1]) - (fwd[j] - fwd[i + 1]))
+
+
+@njit(cache=True)
+def two_opt_pass(D, X, zin, t, cluster_of, nbr, eps):  # type: ignore[no-untyped-def]
+    """2-opt (segment reversal) over neighbour-list candidate edges, first improvement, until
+    no move gains; returns whether any did."""
     m = t.size
     if m < 3:
         return False
     fwd = np.empty(m)
     bwd = np.empty(m)
+    pos = np.empty(cluster_of.max() + 2, dtype=np.int64)
     _prefix(D, X, zin, t, fwd, bwd)
+    _positions(t, cluster_of, pos)
     improved = False
     moved = True
     while moved:
         moved = False
-        for i in range(m - 1):
-            a = t[i]
-            a2 = t[i + 1]
-            c_a = edge_cost(D, X, zin, a, a2)
-            for j in range(i + 2, m):
-                b = t[j]
-                b2 = t[(j + 1) % m]
-                delta = (edge_cost(D, X, zin, a, b) + edge_cost(D, X, zin, a2, b2) - c_a
-                         - edge_cost(D, X, zin, b, b2)
-                         + (bwd[j] - bwd[i + 1]) - (fwd[j] - fwd[i + 1]))
-                if delta < -eps:
-                    lo = i + 1
-                    hi = j
-                    while lo < hi:
-                        tmp = t[lo]
-                        t[lo] = t[hi]
-                        t[hi] = tmp
-                        lo += 1
-                        hi -= 1
-                    _prefix(D, X, zin, t, fwd, bwd)
-                    a2 = t[i + 1]
-                    c_a = edge_cost(D, X, zin, a, a2)
-                    moved = True
-                    improved = True
+        for p in range(m):
+            ca = cluster_of[t[p]]
+            for r in range(nbr.shape[1]):
+                q = pos[nbr[ca, r]]
+                for shift in range(2):
+                    i = min(p, q) - shift
+                    j = max(p, q) - shift
+                    if i < 0:
+                        i += m
+                        if i < j:
+                            continue
+                        i, j = j, i
+                    if j - i < 2:
+                        continue
+                    if _two_opt_delta(D, X, zin, t, fwd, bwd, i, j) < -eps:
+                        lo = i + 1
+                        hi = j
+                        while lo < hi:
+                            tmp = t[lo]
+                            t[lo] = t[hi]
+                            t[hi] = tmp
+                            lo += 1
+                            hi -= 1
+                        _prefix(D, X, zin, t, fwd, bwd)
+                        _positions(t, cluster_of, pos)
+                        moved = True
+                        improved = True
     return improved
 
 
 @njit(cache=True)
-def insertion_pass(D, X, zin, t, members, offsets, cluster_of, eps):  # type: ignore[no-untyped-def]
-    """Move each cluster to its best position with its best node (GK "insertion"); in place."""
+def insertion_pass(D, X, zin, t, members, offsets, cluster_of, nbr, eps):  # type: ignore[no-untyped-def]
+    """Move each cluster, with its best node, next to a neighbour cluster or re-pick its node
+    in place (GK "insertion"); in place, returns whether any move gained."""
     m = t.size
     if m < 3:
         return False
     improved = False
     buf = np.empty(m, dtype=t.dtype)
-    for i0 in range(m):
-        i = i0
+    pos = np.empty(cluster_of.max() + 2, dtype=np.int64)
+    _positions(t, cluster_of, pos)
+    for c in range(offsets.size - 1):
+        i = pos[c]
         p = t[(i - 1) % m]
         x = t[i]
         q = t[(i + 1) % m]
-        c = cluster_of[x]
-        gain = edge_cost(D, X, zin, p, x) + edge_cost(D, X, zin, x, q) - edge_cost(D, X, zin, p, q)
+        base = edge_cost(D, X, zin, p, q)
+        gain = edge_cost(D, X, zin, p, x) + edge_cost(D, X, zin, x, q) - base
         best = gain - eps
         best_j = -1
         best_v = -1
-        for j in range(m):
-            if j == i or j == (i - 1) % m:
-                continue
-            a = t[j]
-            b = t[(j + 1) % m]
-            base = edge_cost(D, X, zin, a, b)
-            for k in range(offsets[c], offsets[c + 1]):
-                v = members[k]
-                ins = edge_cost(D, X, zin, a, v) + edge_cost(D, X, zin, v, b) - base
-                if ins < best:
-                    best = ins
-                    best_j = j
-                    best_v = v
-        base = edge_cost(D, X, zin, p, q)
         for k in range(offsets[c], offsets[c + 1]):
             v = members[k]
             ins = edge_cost(D, X, zin, p, v) + edge_cost(D, X, zin, v, q) - base
@@ -143,13 +189,28 @@ def insertion_pass(D, X, zin, t, members, offsets, cluster_of, eps):  # type: ig
                 best = ins
                 best_j = -2
                 best_v = v
+        for r in range(nbr.shape[1]):
+            jn = pos[nbr[c, r]]
+            for shift in range(2):
+                j = (jn - shift) % m
+                if j == i or j == (i - 1) % m:
+                    continue
+                a = t[j]
+                b = t[(j + 1) % m]
+                e = edge_cost(D, X, zin, a, b)
+                for k in range(offsets[c], offsets[c + 1]):
+                    v = members[k]
+                    ins = edge_cost(D, X, zin, a, v) + edge_cost(D, X, zin, v, b) - e
+                    if ins < best:
+                        best = ins
+                        best_j = j
+                        best_v = v
         if best_j == -1:
             continue
         improved = True
         if best_j == -2:
             t[i] = best_v
             continue
-        # rebuild: the tour without position i, with best_v after the node at old position best_j
         w = 0
         for k in range(m):
             if k == i:
@@ -160,66 +221,82 @@ def insertion_pass(D, X, zin, t, members, offsets, cluster_of, eps):  # type: ig
                 buf[w] = best_v
                 w += 1
         t[:] = buf
+        _positions(t, cluster_of, pos)
     return improved
 
 
 @njit(cache=True)
-def or_opt_pass(D, X, zin, t, eps, max_len):  # type: ignore[no-untyped-def]
-    """Move segments of 2..max_len clusters elsewhere, forward or reversed; in place."""
+def or_opt_pass(D, X, zin, t, cluster_of, nbr, eps, max_len):  # type: ignore[no-untyped-def]
+    """Move segments of 2..max_len clusters next to a neighbour cluster of either end, forward
+    or reversed; in place, returns whether any move gained."""
     m = t.size
     improved = False
     rest = np.empty(m, dtype=t.dtype)
-    seg = np.empty(max_len, dtype=t.dtype)
+    seg = np.empty(max(max_len, 1), dtype=t.dtype)
+    pos = np.empty(cluster_of.max() + 2, dtype=np.int64)
     for length in range(2, max_len + 1):
         if m - length < 3:
             break
-        for i in range(m):
+        _positions(t, cluster_of, pos)
+        for i0 in range(m):
+            i = i0
+            s0 = t[i]
+            sl = t[(i + length - 1) % m]
+            p = t[(i - 1) % m]
+            q = t[(i + length) % m]
+            fwd_int = 0.0
+            rev_int = 0.0
+            for k in range(length - 1):
+                u = t[(i + k) % m]
+                v = t[(i + k + 1) % m]
+                fwd_int += edge_cost(D, X, zin, u, v)
+                rev_int += edge_cost(D, X, zin, v, u)
+            gain = (edge_cost(D, X, zin, p, s0) + edge_cost(D, X, zin, sl, q)
+                    - edge_cost(D, X, zin, p, q))
+            best = gain - eps
+            best_j = -1
+            best_rev = False
+            for end in range(2):
+                ce = cluster_of[s0] if end == 0 else cluster_of[sl]
+                for r in range(nbr.shape[1]):
+                    jn = pos[nbr[ce, r]]
+                    for shift in range(2):
+                        j = (jn - shift) % m
+                        # the edge (t[j], t[j+1]) must lie outside the segment and its ends
+                        if (j - (i - 1)) % m <= length:
+                            continue
+                        a = t[j]
+                        b = t[(j + 1) % m]
+                        e = edge_cost(D, X, zin, a, b)
+                        d_f = edge_cost(D, X, zin, a, s0) + edge_cost(D, X, zin, sl, b) - e
+                        if d_f < best:
+                            best = d_f
+                            best_j = j
+                            best_rev = False
+                        d_r = (edge_cost(D, X, zin, a, sl) + edge_cost(D, X, zin, s0, b) - e
+                               + rev_int - fwd_int)
+                        if d_r < best:
+                            best = d_r
+                            best_j = j
+                            best_rev = True
+            if best_j < 0:
+                continue
+            improved = True
             for k in range(length):
                 seg[k] = t[(i + k) % m]
             nr = m - length
             for k in range(nr):
                 rest[k] = t[(i + length + k) % m]
-            s0 = seg[0]
-            sl = seg[length - 1]
-            q = rest[0]
-            p = rest[nr - 1]
-            fwd_int = 0.0
-            rev_int = 0.0
-            for k in range(length - 1):
-                fwd_int += edge_cost(D, X, zin, seg[k], seg[k + 1])
-                rev_int += edge_cost(D, X, zin, seg[k + 1], seg[k])
-            gain = (edge_cost(D, X, zin, p, s0) + edge_cost(D, X, zin, sl, q)
-                    - edge_cost(D, X, zin, p, q))
-            best = gain - eps
-            best_k = -1
-            best_rev = False
-            for k in range(nr):
-                a = rest[k]
-                b = rest[(k + 1) % nr]
-                base = edge_cost(D, X, zin, a, b)
-                if k < nr - 1:
-                    d_f = edge_cost(D, X, zin, a, s0) + edge_cost(D, X, zin, sl, b) - base
-                    if d_f < best:
-                        best = d_f
-                        best_k = k
-                        best_rev = False
-                d_r = (edge_cost(D, X, zin, a, sl) + edge_cost(D, X, zin, s0, b) - base
-                       + rev_int - fwd_int)
-                if d_r < best:
-                    best = d_r
-                    best_k = k
-                    best_rev = True
-            if best_k < 0:
-                continue
-            improved = True
+            at = (best_j - (i + length)) % m
             w = 0
             for k in range(nr):
                 t[w] = rest[k]
                 w += 1
-                if k == best_k:
+                if k == at:
                     for s in range(length):
                         t[w] = seg[length - 1 - s] if best_rev else seg[s]
                         w += 1
+            _positions(t, cluster_of, pos)
     return improved
 
 
@@ -298,14 +375,14 @@ def cluster_optimize(D, X, zin, t, members, offsets, cluster_of):  # type: ignor
 
 
 @njit(cache=True)
-def local_search(D, X, zin, t, members, offsets, cluster_of, eps, max_or_len):  # type: ignore[no-untyped-def]
+def local_search(D, X, zin, t, members, offsets, cluster_of, nbr, eps, max_or_len):  # type: ignore[no-untyped-def]
     """Apply the neighbourhoods until none improves, CO last; returns the local optimum."""
     t = t.copy()
     while True:
-        improved = two_opt_pass(D, X, zin, t, eps)
-        if insertion_pass(D, X, zin, t, members, offsets, cluster_of, eps):
+        improved = two_opt_pass(D, X, zin, t, cluster_of, nbr, eps)
+        if insertion_pass(D, X, zin, t, members, offsets, cluster_of, nbr, eps):
             improved = True
-        if max_or_len >= 2 and or_opt_pass(D, X, zin, t, eps, max_or_len):
+        if max_or_len >= 2 and or_opt_pass(D, X, zin, t, cluster_of, nbr, eps, max_or_len):
             improved = True
         if improved:
             continue
@@ -315,3 +392,52 @@ def local_search(D, X, zin, t, members, offsets, cluster_of, eps, max_or_len):  
             t = opt
             continue
         return t
+
+
+@njit(cache=True)
+def cluster_distance_order(D, X, zin, members, offsets):  # type: ignore[no-untyped-def]
+    """Every cluster's other clusters sorted by the cheapest edge either way, (m, m - 1)."""
+    m = offsets.size - 1
+    return cluster_neighbors(D, X, zin, members, offsets, m - 1)
+
+
+@njit(cache=True)
+def ruin_recreate(D, X, zin, t, members, offsets, cluster_of, order, seed_cluster, k, picks):  # type: ignore[no-untyped-def]
+    """Remove ``seed_cluster`` and its k - 1 nearest clusters (k <= m - 2), then reinsert them
+    one by one (in the order of ``picks``, a permutation of 0..k-1) at the cheapest edge with
+    their cheapest node; returns the new tour."""
+    m = t.size
+    removed = np.empty(k, dtype=np.int64)
+    removed[0] = seed_cluster
+    for r in range(1, k):
+        removed[r] = order[seed_cluster, r - 1]
+    gone = np.zeros(offsets.size - 1, dtype=np.bool_)
+    for r in range(k):
+        gone[removed[r]] = True
+    cur = np.empty(m, dtype=t.dtype)
+    n = 0
+    for s in range(m):
+        if not gone[cluster_of[t[s]]]:
+            cur[n] = t[s]
+            n += 1
+    for r in range(k):
+        c = removed[picks[r]]
+        best = np.inf
+        best_j = 0
+        best_v = members[offsets[c]]
+        for j in range(n):
+            a = cur[j]
+            b = cur[(j + 1) % n]
+            e = edge_cost(D, X, zin, a, b)
+            for kk in range(offsets[c], offsets[c + 1]):
+                v = members[kk]
+                ins = edge_cost(D, X, zin, a, v) + edge_cost(D, X, zin, v, b) - e
+                if ins < best:
+                    best = ins
+                    best_j = j
+                    best_v = v
+        for s in range(n, best_j + 1, -1):
+            cur[s] = cur[s - 1]
+        cur[best_j + 1] = best_v
+        n += 1
+    return cur

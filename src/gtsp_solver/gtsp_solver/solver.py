@@ -14,7 +14,13 @@ import numpy as np
 
 from gtsp_solver.errors import InfeasibleError
 from gtsp_solver.instance import GtspInstance, Tour
-from gtsp_solver.local_search import local_search, sequence_cost
+from gtsp_solver.local_search import (
+    cluster_distance_order,
+    cluster_neighbors,
+    local_search,
+    ruin_recreate,
+    sequence_cost,
+)
 
 __all__ = ["SolveResult", "SolverConfig", "solve", "warm_up"]
 
@@ -25,12 +31,16 @@ class SolverConfig:
 
     time_limit_s: float = 10.0
     seed: int = 0
-    population_size: int = 12
+    population_size: int = 30
     elite_fraction: float = 0.2
     crossover_fraction: float = 0.7
     tournament_size: int = 2
-    stall_generations: int = 15
+    stall_generations: int = 30
+    keep_best_on_restart: bool = True
     max_or_opt_len: int = 3
+    neighbors: int = 12
+    ruin_fraction: float = 0.25
+    mutation: str = "ruin"
     max_generations: int | None = None
     target_cost: float | None = None
 
@@ -50,6 +60,8 @@ class SolverConfig:
             raise ValueError(f"stall_generations must be >= 1, got {self.stall_generations}")
         if self.max_or_opt_len < 1:
             raise ValueError(f"max_or_opt_len must be >= 1, got {self.max_or_opt_len}")
+        if self.neighbors < 1:
+            raise ValueError(f"neighbors must be >= 1, got {self.neighbors}")
         if self.max_generations is not None and self.max_generations < 0:
             raise ValueError(f"max_generations must be >= 0, got {self.max_generations}")
 
@@ -154,6 +166,10 @@ class _Memetic:
         self.config = config
         self.rng = np.random.default_rng(config.seed)
         self.m = model.offsets.size - 1
+        self.order = cluster_distance_order(model.D, model.X, model.zin, model.members,
+                                            model.offsets)
+        self.nbr = cluster_neighbors(model.D, model.X, model.zin, model.members, model.offsets,
+                                     config.neighbors)
 
     def cost(self, t: np.ndarray) -> float:
         mo = self.model
@@ -162,7 +178,7 @@ class _Memetic:
     def improve(self, t: np.ndarray) -> np.ndarray:
         mo = self.model
         return local_search(mo.D, mo.X, mo.zin, t, mo.members, mo.offsets, mo.cluster_of,
-                            mo.eps, self.config.max_or_opt_len)
+                            self.nbr, mo.eps, self.config.max_or_opt_len)
 
     def random_tour(self) -> np.ndarray:
         mo = self.model
@@ -203,6 +219,18 @@ class _Memetic:
         c = mo.cluster_of[child[k]]
         child[k] = mo.members[int(self.rng.integers(mo.offsets[c], mo.offsets[c + 1]))]
         return child
+
+    def ruin(self, p: np.ndarray) -> np.ndarray:
+        """Ruin and recreate the nearest 3..max(4, ruin_fraction * m) clusters of a random one."""
+        if self.m < 5:
+            return self.mutate(p)
+        mo = self.model
+        hi = max(4, int(self.config.ruin_fraction * self.m))
+        k = min(int(self.rng.integers(3, hi + 1)), self.m - 2)
+        seed = int(self.rng.integers(0, self.m))
+        picks = self.rng.permutation(k)
+        return ruin_recreate(mo.D, mo.X, mo.zin, p, mo.members, mo.offsets, mo.cluster_of,
+                             self.order, seed, k, picks)
 
     def select(self, costs: np.ndarray) -> int:
         cand = self.rng.integers(0, costs.size, size=self.config.tournament_size)
@@ -248,7 +276,7 @@ def solve(instance: GtspInstance, config: SolverConfig | None = None) -> SolveRe
         return time.perf_counter() >= deadline or best_c <= target
 
     while not out_of_budget():
-        pop = [best_t] if restarts == 0 else []
+        pop = [best_t] if restarts == 0 or cfg.keep_best_on_restart else []
         while len(pop) < cfg.population_size and not (
                 cfg.max_generations is None and time.perf_counter() >= deadline):
             pop.append(run.improve(run.random_tour()))
@@ -267,7 +295,8 @@ def solve(instance: GtspInstance, config: SolverConfig | None = None) -> SolveRe
                     b = run.select(costs)
                     child = run.crossover(pop[a], pop[b])
                 else:
-                    child = run.mutate(pop[run.select(costs)])
+                    parent = pop[run.select(costs)]
+                    child = run.ruin(parent) if cfg.mutation == "ruin" else run.mutate(parent)
                 child = run.improve(child)
                 c = run.cost(child)
                 if any(abs(c - other) <= model.eps for other in new_costs):
@@ -299,8 +328,10 @@ def solve(instance: GtspInstance, config: SolverConfig | None = None) -> SolveRe
 
 def warm_up() -> None:
     """Compile (or load from cache) the numba kernels on a tiny instance."""
-    pts = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0], [0.5, 0.5], [2.0, 2.0]])
-    clusters = (np.array([0, 4]), np.array([1]), np.array([2, 5]), np.array([3]))
-    cfg = SolverConfig(max_generations=1, population_size=2)
+    rng = np.random.default_rng(0)
+    pts = rng.random((16, 2))
+    clusters = tuple(np.arange(2 * k, 2 * k + 2) for k in range(8))
+    matrix = np.floor(100.0 * np.linalg.norm(pts[:, None] - pts[None], axis=2))
+    cfg = SolverConfig(max_generations=2, population_size=4)
     solve(GtspInstance(clusters=clusters, coords=pts), cfg)
-    solve(GtspInstance(clusters=clusters, cost_matrix=np.ones((6, 6)), integral=True), cfg)
+    solve(GtspInstance(clusters=clusters, cost_matrix=matrix, integral=True), cfg)
