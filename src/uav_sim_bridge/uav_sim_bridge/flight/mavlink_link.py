@@ -12,18 +12,18 @@ import os
 
 os.environ.setdefault("MAVLINK20", "1")
 
-import queue  # noqa: E402
-import threading  # noqa: E402
-import time  # noqa: E402
-from collections.abc import Iterable, Iterator  # noqa: E402
-from contextlib import contextmanager  # noqa: E402
-from dataclasses import dataclass  # noqa: E402
-from types import TracebackType  # noqa: E402
-from typing import Any  # noqa: E402
+import queue
+import threading
+import time
+from collections.abc import Iterable, Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass
+from types import TracebackType
+from typing import Any
 
-from pymavlink import mavutil  # noqa: E402
+from pymavlink import mavutil
 
-from uav_sim_bridge.flight.errors import LinkError  # noqa: E402
+from uav_sim_bridge.flight.errors import LinkError
 
 __all__ = ["LinkConfig", "MavlinkLink", "mavlink"]
 

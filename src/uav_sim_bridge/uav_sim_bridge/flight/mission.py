@@ -7,10 +7,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from uav_sim_bridge.flight.trajectory import FlightPlan
+from uav_sim_bridge.flight.trajectory import FlightPlan, Trajectory
 from uav_sim_bridge.sitl.frames import GeodeticReference, MapFrame, yaw_enu_to_ned
 
-__all__ = ["GlobalWaypoint", "MissionWaypoint", "mission_waypoints", "to_global"]
+__all__ = ["GlobalWaypoint", "MissionWaypoint", "mission_from_trajectory", "mission_waypoints", "to_global"]
 
 
 @dataclass(frozen=True)
@@ -86,3 +86,42 @@ def to_global(items: list[MissionWaypoint], home: GeodeticReference) -> list[Glo
             )
         )
     return out
+
+
+def mission_from_trajectory(
+    trajectory: Trajectory, frame: MapFrame, *, spacing_m: float = 1.0, dwell_s: float = 0.0, acceptance_m: float = 0.3
+) -> list[MissionWaypoint]:
+    """Waypoints along a received trajectory: every stop (a viewpoint, with its yaw) and a point every ``spacing_m``.
+
+    Consecutive samples of a collision-checked trajectory are close, so the chords between
+    waypoints ``spacing_m`` apart stay within the trajectory's clearance on gentle curves.
+    """
+    pos, yaws = trajectory.positions_m, trajectory.yaws_rad
+    speed = np.linalg.norm(trajectory.velocities_mps, axis=1)
+    stops = np.zeros(len(pos), dtype=bool)
+    for t in trajectory.viewpoint_times_s:
+        stops[int(np.argmin(np.abs(trajectory.times_s - t)))] = True
+    keep = [0]
+    travelled = 0.0
+    for k in range(1, len(pos)):
+        travelled += float(np.linalg.norm(pos[k] - pos[k - 1]))
+        if stops[k] or travelled >= spacing_m or k == len(pos) - 1:
+            if np.linalg.norm(pos[k] - pos[keep[-1]]) > 1e-3 or stops[k]:
+                keep.append(k)
+                travelled = 0.0
+    items = []
+    for k in keep:
+        ned = frame.map_to_ned(pos[k])
+        is_vp = bool(stops[k]) and speed[k] < 1e-3
+        items.append(
+            MissionWaypoint(
+                north_m=float(ned[0]),
+                east_m=float(ned[1]),
+                down_m=float(ned[2]),
+                yaw_ned_rad=yaw_enu_to_ned(float(yaws[k])),
+                hold_s=dwell_s if is_vp else 0.0,
+                acceptance_m=acceptance_m,
+                is_viewpoint=is_vp,
+            )
+        )
+    return items
