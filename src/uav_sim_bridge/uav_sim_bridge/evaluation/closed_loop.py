@@ -21,7 +21,6 @@ from holefill.cloud_io import write_ply
 
 from uav_sim_bridge.evaluation.coverage import TruthCoverage, TruthSamples, truth_coverage
 from uav_sim_bridge.evaluation.evaluator import DetectedLoop, Evaluation, EvaluationConfig, evaluate_recording
-from uav_sim_bridge.evaluation.merge import voxel_thin
 from uav_sim_bridge.evaluation.recording import read_recording
 from uav_sim_bridge.evaluation.report import SceneLayers
 
@@ -138,7 +137,7 @@ class LoopResult:
             "total": {
                 "flight_m": float(sum(r.to_dict()["flight_m"] for r in flown)),
                 "scans": int(sum(r.to_dict()["scans"] for r in flown)),
-                "points_added": int(len(self.scans_m)),
+                "scan_points_thinned": int(len(self.scans_m)),
             },
         }
         if self.rounds and self.rounds[-1].evaluation is None:
@@ -224,9 +223,7 @@ def run_closed_loop(
         began = time.perf_counter()
         recording = read_recording(record)
         evaluation = evaluate_recording(recording, current_m, loops, config.evaluation)
-        new_scans = evaluation.merged.points_m[evaluation.merged.added_mask]
-        scans_m = np.concatenate([scans_m, new_scans])
-        scans_m = scans_m[voxel_thin(scans_m, config.evaluation.merge.voxel_m)]
+        scans_m = np.concatenate([scans_m, evaluation.scans_thin_m])
         if truth is not None:
             truth_now = truth_coverage(truth, scans_m, config.evaluation.coverage.truth_radius_m)
         current_m = evaluation.merged.points_m

@@ -38,11 +38,12 @@ class EvaluationConfig:
 
 @dataclass(frozen=True)
 class Evaluation:
-    """The outcome of one recording: placed scans, merged cloud, coverage, what remains."""
+    """The outcome of one recording: placed scans (all, and voxel-thinned), merged cloud, coverage, what remains."""
 
     recording: Recording
     mapped: MappedScans
     merged: MergedCloud
+    scans_thin_m: npt.NDArray[np.float64]
     holes: tuple[HoleCoverage, ...]
     truth: TruthCoverage | None
     remaining_loops: tuple[DetectedLoop, ...] | None
@@ -182,4 +183,4 @@ def evaluate_recording(
     issues = (*recording.issues, *mapped.issues)
     if mapped.scans_used == 0 and recording.scans and recording.poses is not None:
         issues = (*issues, "no scan could be placed in the map: nothing was added")
-    return Evaluation(recording, mapped, merged, tuple(coverage), truth_cov, remaining, issues)
+    return Evaluation(recording, mapped, merged, thin, tuple(coverage), truth_cov, remaining, issues)
