@@ -1,0 +1,49 @@
+"""holes.json round trip and validation."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hole_detector.errors import DetectorError
+from hole_detector.holes_json import read_holes_json, write_holes_json
+from hole_detector.pipeline import detect_holes
+
+
+def test_round_trip_keeps_every_hole_exactly(tmp_path: Path, make_annulus) -> None:
+    result = detect_holes(make_annulus())
+    path = tmp_path / "holes.json"
+    write_holes_json(path, result)
+    back = read_holes_json(path)
+    assert len(back.holes) == len(result.holes) == 1
+    a, b = result.holes[0], back.holes[0]
+    assert a.id == b.id and a.length_m == b.length_m
+    assert np.array_equal(a.indices, b.indices) and np.array_equal(a.boundary_m, b.boundary_m)
+    assert np.array_equal(a.centroid_m, b.centroid_m)
+    assert back.params["epsilon_m"] == result.params["epsilon_m"]
+    assert back.timings_s == result.timings_s
+
+
+def test_document_has_the_contract_keys(tmp_path: Path, make_annulus) -> None:
+    path = tmp_path / "holes.json"
+    write_holes_json(path, detect_holes(make_annulus()))
+    doc = json.loads(path.read_text())
+    assert set(doc) == {"holes", "params", "timings_s"}
+    assert set(doc["holes"][0]) == {"id", "boundary", "indices", "length_m", "centroid"}
+
+
+def test_malformed_hole_names_the_file(tmp_path: Path) -> None:
+    path = tmp_path / "bad.json"
+    path.write_text(json.dumps({"holes": [{"id": 0, "boundary": [[0, 0]]}]}))
+    with pytest.raises(DetectorError, match="bad.json"):
+        read_holes_json(path)
+
+
+def test_not_json_is_a_detector_error(tmp_path: Path) -> None:
+    path = tmp_path / "garbage.json"
+    path.write_text("{nope")
+    with pytest.raises(DetectorError, match="not valid JSON"):
+        read_holes_json(path)

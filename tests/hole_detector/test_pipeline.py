@@ -1,0 +1,101 @@
+"""The whole detector on clouds whose holes are known."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from hole_detector.config import DetectorConfig
+from hole_detector.errors import DetectorError
+from hole_detector.pipeline import detect_holes
+
+
+def radial(points: np.ndarray, centre: tuple[float, float] = (0.5, 0.5)) -> np.ndarray:
+    return np.linalg.norm(points[:, :2] - np.asarray(centre), axis=1)
+
+
+def test_planar_annulus_gives_its_one_loop(make_annulus) -> None:
+    points = make_annulus()
+    result = detect_holes(points)
+    assert len(result.holes) == 1
+    hole = result.holes[0]
+    r = radial(hole.boundary_m)
+    assert np.all(np.abs(r - 0.15) < 0.02)
+    assert np.allclose(hole.centroid_m[:2], 0.5, atol=0.01)
+    assert 2 * np.pi * 0.15 * 0.95 < hole.length_m < 2 * np.pi * 0.15 * 1.3
+    closed = np.vstack([hole.boundary_m, hole.boundary_m[:1]])
+    assert np.linalg.norm(np.diff(closed, axis=0), axis=1).max() < 0.04
+    assert np.array_equal(points[hole.indices], hole.boundary_m)
+    assert result.params["outer_boundaries_dropped"] == 1
+
+
+def test_outer_border_is_a_loop_when_not_excluded(make_annulus) -> None:
+    result = detect_holes(make_annulus(), DetectorConfig(exclude_outer_boundaries=False))
+    assert len(result.holes) == 2
+    inner, outer = sorted(result.holes, key=lambda h: h.length_m)
+    assert np.all(np.abs(radial(inner.boundary_m) - 0.15) < 0.02)
+    assert np.all(np.abs(outer.boundary_m[:, :2] - 0.5).max(axis=1) > 0.46)
+
+
+def test_plate_without_holes_gives_none(plate) -> None:
+    assert detect_holes(plate).holes == ()
+
+
+def test_closed_sphere_has_no_holes() -> None:
+    rng = np.random.default_rng(4)
+    v = rng.normal(size=(6000, 3))
+    result = detect_holes(v / np.linalg.norm(v, axis=1, keepdims=True))
+    assert result.holes == ()
+
+
+def test_large_offsets_give_the_same_loop(make_annulus) -> None:
+    points = make_annulus()
+    near = detect_holes(points)
+    far = detect_holes(points + np.array([4.5e5, 5.4e6, 120.0]))
+    assert len(far.holes) == 1
+    assert np.array_equal(np.sort(near.holes[0].indices), np.sort(far.holes[0].indices))
+
+
+def test_holes_smaller_than_the_minimum_are_dropped(make_annulus) -> None:
+    points = make_annulus(hole_radius_m=0.05)
+    assert len(detect_holes(points).holes) == 1
+    assert detect_holes(points, DetectorConfig(min_hole_radius_m=0.1)).holes == ()
+
+
+def test_duplicates_and_non_finite_points_are_handled(make_annulus) -> None:
+    points = make_annulus()
+    dirty = np.vstack([points, points[:500], [[np.nan, 0.0, 0.0], [np.inf, 1.0, 2.0]]])
+    result = detect_holes(dirty)
+    assert len(result.holes) == 1
+    assert any("non-finite" in w for w in result.warnings)
+    assert any("duplicate" in w for w in result.warnings)
+    assert np.isnan(result.probabilities.combined[-2:]).all()
+    assert np.array_equal(result.probabilities.combined[len(points) : len(points) + 500], result.probabilities.combined[:500])
+    assert result.holes[0].indices.max() < len(points)
+
+
+def test_fewer_points_than_k_lowers_k_with_a_warning() -> None:
+    points = np.random.default_rng(0).uniform(size=(12, 3))
+    result = detect_holes(points, DetectorConfig(k_neighbours=20))
+    assert result.params["k_neighbours_used"] == 11
+    assert any("k_neighbours lowered" in w for w in result.warnings)
+
+
+def test_too_few_points_give_an_empty_result_with_a_warning() -> None:
+    result = detect_holes(np.zeros((5, 3)))
+    assert result.holes == ()
+    assert any("distinct" in w for w in result.warnings)
+
+
+def test_wrong_shape_raises_detector_error() -> None:
+    with pytest.raises(DetectorError, match=r"\(N, 3\)"):
+        detect_holes(np.zeros((10, 2)))
+
+
+def test_result_reports_chosen_scale_and_stage_timings(make_annulus) -> None:
+    result = detect_holes(make_annulus())
+    assert result.params["epsilon_derived"] is True
+    assert result.params["epsilon_m"] == pytest.approx(2.0 * result.params["spacing_m"])
+    assert result.params["min_hole_radius_m"] == pytest.approx(4.0 * result.params["spacing_m"])
+    assert set(result.timings_s) == {"prepare", "neighbourhood", "probability", "coherence", "spanning_graph", "loops"}
+    assert set(result.boundary_indices) <= set(result.candidate_indices)
