@@ -13,7 +13,7 @@ from pathlib import Path
 from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument
 from launch.conditions import IfCondition
-from launch.substitutions import LaunchConfiguration
+from launch.substitutions import LaunchConfiguration, PythonExpression
 from launch_ros.actions import Node
 
 PARAMS = str(Path(__file__).resolve().parents[1] / "params" / "holefill.yaml")
@@ -27,6 +27,7 @@ def generate_launch_description() -> LaunchDescription:
     connection = LaunchConfiguration("connection")
     record = LaunchConfiguration("record")
     params = LaunchConfiguration("params_file")
+    spawn_list = PythonExpression(["[float(v) for v in '", spawn, "'.split(',')]"])
     return LaunchDescription(
         [
             DeclareLaunchArgument("cloud", description="survey point cloud (PLY, PCD, E57, LAS, XYZ, NPY)"),
@@ -46,12 +47,12 @@ def generate_launch_description() -> LaunchDescription:
             Node(package="gtsp_solver", executable="gtsp_solver_node", name="gtsp_solver",
                  parameters=[params], output="screen"),
             Node(package="uav_sim_bridge", executable="trajectory_node", name="trajectory",
-                 parameters=[params], output="screen"),
+                 parameters=[params, {"start_m": spawn_list}], output="screen"),
             Node(package="uav_sim_bridge", executable="uav_sitl", name="uav_sitl",
                  arguments=["--mesh", mesh, "--spawn", spawn, "--speed-factor", speed],
                  parameters=[params], output="screen", condition=IfCondition(LaunchConfiguration("sitl"))),
             Node(package="uav_sim_bridge", executable="mavlink_bridge_node", name="mavlink_bridge",
-                 parameters=[params, {"connection": connection}], output="screen"),
+                 parameters=[params, {"connection": connection, "origin_map_m": spawn_list}], output="screen"),
             Node(package="uav_sim_bridge", executable="scan_recorder_node", name="scan_recorder",
                  parameters=[params, {"output": record}], output="screen"),
         ]

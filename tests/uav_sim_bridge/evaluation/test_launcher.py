@@ -16,6 +16,9 @@ def test_full_graph_with_sitl(tmp_path: Path) -> None:
     assert [n.name for n in nodes] == [name for name, _ in GRAPH]
     sitl = nodes[0]
     assert sitl.args[:4] == ("--mesh", str(tmp_path / "m.ply"), "--spawn", "1,2,0")
+    bridge = next(n for n in nodes if n.name == "mavlink_bridge")
+    assert bridge.params["origin_map_m"] == [1, 2, 0]
+    assert next(n for n in nodes if n.name == "trajectory").params["start_m"] == [1, 2, 0]
     assert nodes[-1].params["cloud_file"] == str(tmp_path / "c.ply")
 
 

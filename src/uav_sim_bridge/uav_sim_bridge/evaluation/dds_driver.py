@@ -44,6 +44,11 @@ def flight_finished(state: dict[str, Any]) -> str | None:
     return None
 
 
+def _loaded(state: dict[str, Any]) -> bool:
+    """Whether a ``uav/state`` says a trajectory is loaded and not yet flown."""
+    return str(state.get("state")) == "idle" and float(state.get("duration_s") or 0.0) > 0.0
+
+
 class _Latest:
     """The last message on a topic and how many arrived, updated from the spin thread."""
 
@@ -66,6 +71,7 @@ class DdsGraphDriver:
         self._topics: dict[str, _Latest] = {}
         self._stop = threading.Event()
         self._marks: dict[str, int] = {}
+        self._loaded_mark = 0
         self.states: list[dict[str, Any]] = []
 
     def __enter__(self) -> DdsGraphDriver:
@@ -204,12 +210,19 @@ class DdsGraphDriver:
         tour = self._wait_new("tour/waypoints", since, timeout_s, lambda m: near_all(positions(m), points, 1e-3, extra=1))
         waypoints = positions(tour)
         self._wait_new("uav/trajectory", 0, timeout_s, lambda m: near_all(waypoints, positions(m), 0.3))
+        self._loaded_mark = len(self.states)
         return PlanSummary(clusters, len(points), waypoints)
 
     def fly(self, record_path: Path, timeout_s: float) -> Path:
         """Start the recorder, start the flight, wait until ``uav/state`` says it ended, stop recording."""
         from std_srvs.srv import Trigger
 
+        deadline = time.monotonic() + 60.0
+        while not any(_loaded(s) for s in self.states[self._loaded_mark:]):
+            self.graph.check()
+            if time.monotonic() > deadline:
+                raise GraphError("the bridge did not load the new trajectory within 60 s (uav/state stays busy)")
+            time.sleep(0.1)
         spec = self._recorder(record_path)
         self.graph.start(spec.name, spec)
         try:

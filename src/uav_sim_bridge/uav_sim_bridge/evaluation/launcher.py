@@ -53,15 +53,16 @@ class GraphSettings:
 def graph_nodes(settings: GraphSettings, *, include: Sequence[str] | None = None) -> list[NodeSpec]:
     """The node processes for ``settings`` (all of :data:`GRAPH`, or only ``include``)."""
     spawn = ",".join(f"{v:g}" for v in settings.spawn_m)
+    spawn_m = [float(v) for v in settings.spawn_m]
     specs: dict[str, NodeSpec] = {
         "cloud_publisher": NodeSpec("cloud_publisher", "cloud_publisher", {"cloud_file": str(settings.cloud)}),
         "hole_detector": NodeSpec("hole_detector", "hole_detector_node"),
         "scan_area_planner": NodeSpec("scan_area_planner", "scan_area_planner_node"),
         "gtsp_solver": NodeSpec("gtsp_solver", "gtsp_solver_node"),
-        "trajectory": NodeSpec("trajectory", "trajectory_node"),
+        "trajectory": NodeSpec("trajectory", "trajectory_node", {"start_m": spawn_m}),
         "mavlink_bridge": NodeSpec(
             "mavlink_bridge", "mavlink_bridge_node",
-            {"connection": settings.connection or f"udpin:0.0.0.0:{SITL_PORT}"},
+            {"connection": settings.connection or f"udpin:0.0.0.0:{SITL_PORT}", "origin_map_m": spawn_m},
         ),
     }
     if settings.connection is None and settings.mesh is not None:
