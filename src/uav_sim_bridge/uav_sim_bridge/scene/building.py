@@ -131,8 +131,8 @@ def plan_building(kind: str, seed: int) -> BuildingPlan:
         bay = u(3.8, 4.8)
         gallery_d = u(2.6, 3.6)
         gallery_h = round(min(u(3.0, 3.8), pillar_h - 1.6), 2)
-        rows = int(rng.integers(8, 13))
-        pitch = u(0.95, 1.1)
+        rows = int(rng.integers(6, 11))
+        pitch = u(1.15, 1.35)
     vault = "flat" if kind == "hall" else str(rng.choice(["barrel", "pointed"]))
     n_bays = max(int((length - gallery_d - 1.75) // bay), 1)
     niche_bays = tuple(int(b) for b in np.flatnonzero(rng.random(2 * n_bays) < 0.55))
@@ -362,10 +362,14 @@ def _furnish(mb: MeshBuilder, plan: BuildingPlan) -> npt.NDArray[np.float64]:
     n_nave = max(int(np.ceil((end - x_first) / 8.5)), 1) + 1
     for x in np.linspace(x_first - 0.6, end, n_nave):
         stations.append([x + rng.uniform(-0.3, 0.3), rng.uniform(-0.2, 0.2), z])
+    if plan.apse:
+        stations.append([length + 0.775 * half_nave, rng.uniform(-0.3, 0.3), z])
     if plan.aisle_width_m > 0:
         y_aisle = half_nave + plan.arcade_m + plan.aisle_width_m / 2
-        stations.append([length * rng.uniform(0.3, 0.45), y_aisle, z])
-        stations.append([length * rng.uniform(0.55, 0.7), -y_aisle, z])
+        n_aisle = max(int(np.ceil(length / 11.0)), 1)
+        for side, shift in ((1.0, 0.3), (-1.0, 0.7)):
+            for x in (np.arange(n_aisle) + shift) * (length / n_aisle):
+                stations.append([x, side * (y_aisle + rng.uniform(-0.3, 0.3)), z])
     if plan.gallery_depth_m > 0:
         stations.append([plan.gallery_depth_m * 0.45, 0.0, plan.gallery_height_m + 0.3 + z])
     return np.round(np.array(stations, dtype=np.float64), 3)

@@ -26,14 +26,14 @@ FloatArray = npt.NDArray[np.float64]
 class ScannerConfig:
     """A spherical TLS scanner and the cloud thinning (angles in degrees, lengths in metres)."""
 
-    angular_step_deg: float = 0.2
+    angular_step_deg: float = 0.25
     min_range_m: float = 0.6
     max_range_m: float = 60.0
     range_noise_m: float = 0.002
     max_incidence_deg: float = 80.0
     min_elevation_deg: float = -60.0
     max_elevation_deg: float = 90.0
-    spacing_m: float = 0.04
+    spacing_m: float = 0.045
 
     def __post_init__(self) -> None:
         if not 0.005 <= self.angular_step_deg <= 10.0:
@@ -72,11 +72,14 @@ def fibonacci_directions(count: int) -> FloatArray:
     return np.column_stack([r * np.cos(phi), r * np.sin(phi), z])
 
 
-def check_stations(raycaster: MeshRaycaster, stations_m: npt.ArrayLike, clearance_m: float = 0.1) -> FloatArray:
+def check_stations(
+    raycaster: MeshRaycaster, stations_m: npt.ArrayLike, clearance_m: float = 0.1, *, check_backfaces: bool = True
+) -> FloatArray:
     """Validate stations: at least one, each off the surfaces, not inside a solid, not outside.
 
     Inside a solid means most probe rays hit triangles from behind (normals face free space);
-    outside means most probe rays escape to infinity.
+    outside means most near-horizontal probe rays escape (a roofless model still passes). ``check_backfaces=False`` skips the
+    inside test for meshes whose normals are not oriented.
     """
     stations = np.asarray(stations_m, dtype=np.float64).reshape(-1, 3) if np.size(stations_m) else np.zeros((0, 3))
     if len(stations) == 0:
@@ -85,15 +88,17 @@ def check_stations(raycaster: MeshRaycaster, stations_m: npt.ArrayLike, clearanc
         raise SceneError("survey stations must be finite coordinates")
     gap = raycaster.distance(stations)
     probe = fibonacci_directions(256)
+    level = np.abs(probe[:, 2]) < 0.5
     for k, (s, g) in enumerate(zip(stations, gap)):
         where = f"station {k} at ({s[0]:.2f}, {s[1]:.2f}, {s[2]:.2f})"
         if g < clearance_m:
             raise SceneError(f"{where} is {g:.3f} m from a surface (needs {clearance_m} m): it is inside a wall")
         hits = raycaster.cast(np.broadcast_to(s, probe.shape), probe)
-        if np.mean(~hits.hit) > 0.5:
-            raise SceneError(f"{where} is outside the building: {np.mean(~hits.hit):.0%} of rays escape")
+        escape = float(np.mean(~hits.hit[level]))
+        if escape > 0.5:
+            raise SceneError(f"{where} is outside the building: {escape:.0%} of level rays escape")
         back = np.einsum("ij,ij->i", probe[hits.hit], hits.normal[hits.hit]) > 0
-        if np.mean(back) > 0.5:
+        if check_backfaces and np.mean(back) > 0.5:
             raise SceneError(f"{where} is inside a wall or solid: {np.mean(back):.0%} of rays hit surfaces from behind")
     return stations
 
@@ -122,7 +127,8 @@ def thin_to_spacing(points_m: FloatArray, spacing_m: float) -> npt.NDArray[np.in
     cell -= cell.min(axis=0)
     dims = cell.max(axis=0) + 1
     key = (cell[:, 0] * dims[1] + cell[:, 1]) * dims[2] + cell[:, 2]
-    order = np.lexsort((np.arange(len(key)), offset, key))
+    rank = np.minimum(offset / 0.75 * 1023, 1023).astype(np.int64)
+    order = np.argsort(key * 1024 + rank, kind="stable")
     first = np.ones(len(order), dtype=bool)
     first[1:] = key[order][1:] != key[order][:-1]
     return np.sort(order[first])
