@@ -1,0 +1,139 @@
+"""GTSP-LIB benchmark: our memetic solver against PyVRP (ClientGroup) at the same time limit.
+
+Prints a table and writes JSON to bench/results/<name>.json. The full run of the issue is
+``--limit 30 --seeds 3`` over all 45 instances (hours); ``--subset`` picks instances by name or
+``n<=200``; ``--to-optimum`` stops our runs at the best known cost (time to optimum).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from gtsp_solver.instance import GtspInstance
+from gtsp_solver.solver import SolverConfig, solve, warm_up
+from gtsp_solver.tsplib import read_gtsp
+
+ROOT = Path(__file__).resolve().parents[1]
+GTSPLIB = ROOT.parent / "shared" / "gtsplib"
+
+
+def pyvrp_solve(instance: GtspInstance, limit_s: float, seed: int) -> tuple[float, float]:
+    """Best closed-tour cost PyVRP finds with one vehicle and one required group per cluster.
+
+    The depot is a node of the smallest cluster; when that cluster has s > 1 nodes, each is
+    tried as depot with limit / s seconds. Returns (cost, seconds)."""
+    import pyvrp
+    from pyvrp.stop import MaxRuntime
+
+    matrix = np.rint(instance.cost_matrix).astype(np.int64)  # type: ignore[arg-type]
+    k0 = int(np.argmin([c.size for c in instance.clusters]))
+    depots = instance.clusters[k0]
+    others = [k for k in range(instance.n_clusters) if k != k0]
+    nodes = [int(v) for k in others for v in instance.clusters[k]]
+    group_of = [g for g, k in enumerate(others) for _ in instance.clusters[k]]
+    best = float("inf")
+    t0 = time.perf_counter()
+    for depot in depots:
+        order = [int(depot), *nodes]
+        sub = matrix[np.ix_(order, order)].copy()
+        np.fill_diagonal(sub, 0)
+        locations = [pyvrp.Location(0.0, 0.0) for _ in order]
+        clients = [pyvrp.Client(location=i + 1, required=False, group=group_of[i])
+                   for i in range(len(nodes))]
+        groups = [pyvrp.ClientGroup(clients=[i for i in range(len(nodes)) if group_of[i] == g],
+                                    required=True) for g in range(len(others))]
+        data = pyvrp.ProblemData(locations=locations, clients=clients,
+                                 depots=[pyvrp.Depot(location=0)],
+                                 vehicle_types=[pyvrp.VehicleType(num_available=1)],
+                                 distance_matrices=[sub], duration_matrices=[np.zeros_like(sub)],
+                                 groups=groups)
+        res = pyvrp.solve(data, stop=MaxRuntime(limit_s / len(depots)), seed=seed,
+                          display=False, collect_stats=False)
+        if not res.is_feasible():
+            continue
+        route = [order[a.idx + 1] for r in res.best.routes() for a in r if a.is_client()]
+        tour = [int(depot), *route]
+        instance.check_tour(tour)
+        cost = instance.tour_cost(tour)
+        if cost != res.best.distance():
+            raise RuntimeError(f"PyVRP tour cost {cost} != its distance {res.best.distance()}")
+        best = min(best, cost)
+    return best, time.perf_counter() - t0
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--limit", type=float, default=30.0, help="seconds per run (default 30)")
+    parser.add_argument("--seeds", type=int, default=3, help="seeds per instance (default 3)")
+    parser.add_argument("--subset", default="all",
+                        help="'all', 'n<=N', or comma-separated instance names")
+    parser.add_argument("--peer", action=argparse.BooleanOptionalAction, default=True,
+                        help="also run PyVRP at the same limit (default on)")
+    parser.add_argument("--to-optimum", action="store_true",
+                        help="stop our runs once the best known cost is reached")
+    parser.add_argument("--name", default="gtsp", help="results file bench/results/NAME.json")
+    parser.add_argument("--gtsplib", default=str(GTSPLIB), help="folder of the instances")
+    args = parser.parse_args()
+
+    folder = Path(args.gtsplib)
+    best_known = {r["name"]: (int(r["n"]), float(r["best_known"]))
+                  for r in csv.DictReader((folder / "best_known.csv").open())}
+    names = sorted(best_known, key=lambda k: (best_known[k][0], k))
+    if args.subset.startswith("n<="):
+        names = [k for k in names if best_known[k][0] <= int(args.subset[3:])]
+    elif args.subset != "all":
+        names = args.subset.split(",")
+    warm_up()
+    rows = []
+    header = (f"{'instance':12s} {'best':>9s} {'ours':>9s} {'gap%':>7s} {'ttb_s':>6s}"
+              + (f" {'pyvrp':>9s} {'gap%':>7s}" if args.peer else ""))
+    print(f"limit {args.limit:g} s, seeds {args.seeds}, {len(names)} instances")
+    print(header)
+    for name in names:
+        n, bk = best_known[name]
+        instance = read_gtsp(folder / f"{name}.gtsp")
+        for seed in range(args.seeds):
+            cfg = SolverConfig(time_limit_s=args.limit, seed=seed,
+                               target_cost=bk if args.to_optimum else None)
+            res = solve(instance, cfg)
+            row = {"instance": name, "n": n, "m": instance.n_clusters, "seed": seed,
+                   "best_known": bk, "cost": res.cost, "gap_pct": 100.0 * (res.cost / bk - 1.0),
+                   "time_to_best_s": res.time_to_best_s, "seconds": res.seconds,
+                   "generations": res.generations}
+            line = (f"{name:12s} {bk:9.0f} {res.cost:9.0f} {row['gap_pct']:7.3f} "
+                    f"{res.time_to_best_s:6.2f}")
+            if args.peer:
+                peer_cost, peer_s = pyvrp_solve(instance, args.limit, seed)
+                row.update({"pyvrp_cost": peer_cost, "pyvrp_seconds": peer_s,
+                            "pyvrp_gap_pct": 100.0 * (peer_cost / bk - 1.0)})
+                line += f" {peer_cost:9.0f} {row['pyvrp_gap_pct']:7.3f}"
+            rows.append(row)
+            print(line, flush=True)
+    gaps = [r["gap_pct"] for r in rows]
+    summary = {"limit_s": args.limit, "seeds": args.seeds, "instances": len(names),
+               "runs": len(rows), "mean_gap_pct": statistics.fmean(gaps),
+               "max_gap_pct": max(gaps),
+               "runs_at_best_known": sum(1 for r in rows if r["cost"] <= r["best_known"]),
+               "mean_time_to_best_s": statistics.fmean(r["time_to_best_s"] for r in rows)}
+    if args.peer:
+        summary["pyvrp_mean_gap_pct"] = statistics.fmean(r["pyvrp_gap_pct"] for r in rows)
+        summary["runs_ours_at_or_below_pyvrp"] = sum(1 for r in rows
+                                                     if r["cost"] <= r["pyvrp_cost"])
+    print(json.dumps(summary, indent=2))
+    out = ROOT / "bench" / "results" / f"{args.name}.json"
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps({"summary": summary, "runs": rows}, indent=2) + "\n")
+    print(f"wrote {out}", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
