@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from uav_sim_bridge.flight.errors import PlanningError
 from uav_sim_bridge.flight.occupancy_grid import OccupancyGrid
 from uav_sim_bridge.flight.path_planner import PathPlanner, PlannerConfig, pairwise_path_lengths

@@ -7,7 +7,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from uav_sim_bridge.flight.errors import FlightError
 from uav_sim_bridge.flight.mission import mission_waypoints, to_global
 from uav_sim_bridge.flight.path_planner import PathPlanner

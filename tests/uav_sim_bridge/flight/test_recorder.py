@@ -10,13 +10,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from holefill.pointcloud2 import pointcloud2_to_arrays, to_pointcloud2
 from rclpy.serialization import deserialize_message, serialize_message
 from rosbags.rosbag2 import Reader
 from rosbags.typesys import Stores, get_typestore
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import String
-
-from holefill.pointcloud2 import pointcloud2_to_arrays, to_pointcloud2
 from uav_sim_bridge.flight.errors import RecordingError
 from uav_sim_bridge.flight.recorder import ScanRecorder, recover_recording
 from uav_sim_bridge.flight.replay import RecordedMessage, open_messages, pace, recording_topics
