@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import os
 import shutil
+import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -64,7 +65,7 @@ def _mcap_file(bag_dir: Path) -> Path:
 
 
 class ScanRecorder:
-    """Context manager writing serialized (CDR) messages into a new rosbag2 MCAP directory."""
+    """Context manager writing serialized (CDR) messages into a new rosbag2 MCAP directory (thread-safe)."""
 
     def __init__(self, path: str | Path, config: RecorderConfig | None = None) -> None:
         self.path = Path(path)
@@ -73,6 +74,7 @@ class ScanRecorder:
         self._writer: Writer | None = None
         self._connections: dict[str, object] = {}
         self._last_flush = time.monotonic()
+        self._lock = threading.RLock()
 
     def __enter__(self) -> ScanRecorder:
         self.open()
@@ -94,39 +96,42 @@ class ScanRecorder:
 
     def add_topic(self, topic: str, msgtype: str) -> None:
         """Declare a topic and its ROS type (``sensor_msgs/msg/PointCloud2``) before writing it."""
-        if self._writer is None:
-            raise RecordingError("recorder is not open")
-        if topic in self._connections:
-            return
-        try:
-            self._connections[topic] = self._writer.add_connection(topic, msgtype, typestore=_TYPESTORE)
-        except (WriterError, KeyError) as exc:
-            raise RecordingError(f"cannot record {topic} as {msgtype}: {exc}") from exc
-        self.stats.messages[topic] = 0
+        with self._lock:
+            if self._writer is None:
+                raise RecordingError("recorder is not open")
+            if topic in self._connections:
+                return
+            try:
+                self._connections[topic] = self._writer.add_connection(topic, msgtype, typestore=_TYPESTORE)
+            except (WriterError, KeyError) as exc:
+                raise RecordingError(f"cannot record {topic} as {msgtype}: {exc}") from exc
+            self.stats.messages[topic] = 0
 
     def write(self, topic: str, stamp_ns: int, data: bytes | memoryview) -> None:
         """Append one CDR-serialized message (with its 4-byte encapsulation header) at ``stamp_ns``."""
-        if self._writer is None:
-            raise RecordingError("recorder is not open")
-        connection = self._connections.get(topic)
-        if connection is None:
-            raise RecordingError(f"topic {topic} was not added to the recording")
-        self._writer.write(connection, int(stamp_ns), data)  # type: ignore[arg-type]
-        self.stats.messages[topic] += 1
-        self.stats.bytes_written += len(data)
-        if time.monotonic() - self._last_flush >= self.config.chunk_period_s:
-            self.flush()
+        with self._lock:
+            if self._writer is None:
+                raise RecordingError("recorder is not open")
+            connection = self._connections.get(topic)
+            if connection is None:
+                raise RecordingError(f"topic {topic} was not added to the recording")
+            self._writer.write(connection, int(stamp_ns), data)  # type: ignore[arg-type]
+            self.stats.messages[topic] += 1
+            self.stats.bytes_written += len(data)
+            if time.monotonic() - self._last_flush >= self.config.chunk_period_s:
+                self.flush()
 
     def flush(self) -> None:
         """Close the open chunk and push it to disk so it survives a crash."""
-        storage = self._writer.storage if self._writer is not None else None
-        if storage is None:
-            return
-        if storage.chunk.bio.tell():  # type: ignore[attr-defined]
-            storage.close_chunk()  # type: ignore[attr-defined]
-        self._flush_file()
-        self.stats.flushes += 1
-        self._last_flush = time.monotonic()
+        with self._lock:
+            storage = self._writer.storage if self._writer is not None else None
+            if storage is None:
+                return
+            if storage.chunk.bio.tell():  # type: ignore[attr-defined]
+                storage.close_chunk()  # type: ignore[attr-defined]
+            self._flush_file()
+            self.stats.flushes += 1
+            self._last_flush = time.monotonic()
 
     def _flush_file(self) -> None:
         storage = self._writer.storage if self._writer is not None else None
@@ -138,9 +143,10 @@ class ScanRecorder:
 
     def close(self) -> None:
         """Write the summary and ``metadata.yaml``; the bag is complete afterwards."""
-        if self._writer is not None:
-            writer, self._writer = self._writer, None
-            writer.close()
+        with self._lock:
+            if self._writer is not None:
+                writer, self._writer = self._writer, None
+                writer.close()
 
 
 @dataclass(frozen=True)
