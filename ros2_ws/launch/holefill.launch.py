@@ -45,7 +45,7 @@ def generate_launch_description() -> LaunchDescription:
             Node(package="scan_area_planner", executable="scan_area_planner_node", name="scan_area_planner",
                  parameters=[params], output="screen"),
             Node(package="gtsp_solver", executable="gtsp_solver_node", name="gtsp_solver",
-                 parameters=[params], output="screen"),
+                 parameters=[params, {"start": spawn_list}], output="screen"),
             Node(package="uav_sim_bridge", executable="trajectory_node", name="trajectory",
                  parameters=[params, {"start_m": spawn_list}], output="screen"),
             Node(package="uav_sim_bridge", executable="uav_sitl", name="uav_sitl",

@@ -58,7 +58,7 @@ def graph_nodes(settings: GraphSettings, *, include: Sequence[str] | None = None
         "cloud_publisher": NodeSpec("cloud_publisher", "cloud_publisher", {"cloud_file": str(settings.cloud)}),
         "hole_detector": NodeSpec("hole_detector", "hole_detector_node"),
         "scan_area_planner": NodeSpec("scan_area_planner", "scan_area_planner_node"),
-        "gtsp_solver": NodeSpec("gtsp_solver", "gtsp_solver_node"),
+        "gtsp_solver": NodeSpec("gtsp_solver", "gtsp_solver_node", {"start": spawn_m}),
         "trajectory": NodeSpec("trajectory", "trajectory_node", {"start_m": spawn_m}),
         "mavlink_bridge": NodeSpec(
             "mavlink_bridge", "mavlink_bridge_node",
