@@ -128,14 +128,14 @@ def plan_building(kind: str, seed: int) -> BuildingPlan:
         aisle_h = u(5.5, 7.0)
         pillar_h = round(aisle_h - u(0.9, 1.5), 2)
         spring = round(aisle_h + u(2.0, 4.0), 2)
-        bay = u(3.8, 4.8)
+        bay = u(4.4, 5.4)
         gallery_d = u(2.6, 3.6)
         gallery_h = round(min(u(3.0, 3.8), pillar_h - 1.6), 2)
-        rows = int(rng.integers(6, 11))
+        rows = int(rng.integers(5, 9))
         pitch = u(1.15, 1.35)
     vault = "flat" if kind == "hall" else str(rng.choice(["barrel", "pointed"]))
     n_bays = max(int((length - gallery_d - 1.75) // bay), 1)
-    niche_bays = tuple(int(b) for b in np.flatnonzero(rng.random(2 * n_bays) < 0.55))
+    niche_bays = tuple(int(b) for b in np.flatnonzero(rng.random(2 * n_bays) < 0.45))
     return BuildingPlan(
         kind=kind, seed=int(seed), nave_length_m=length, nave_width_m=width, aisle_width_m=aisle,
         aisle_height_m=aisle_h, pillar_height_m=pillar_h, springline_m=spring, vault=vault,
@@ -190,7 +190,8 @@ def _pillar(mb: MeshBuilder, plan: BuildingPlan, x: float, y: float, top: float)
         mb.box((x - r, y - r, 0.3), (x + r, y + r, top - 0.3), Material.STONE, skip=("-z", "+z"))
     b = r + 0.12
     mb.box((x - b, y - b, 0.0), (x + b, y + b, 0.3), Material.STONE, skip=("-z",))
-    mb.box((x - b, y - b, top - 0.3), (x + b, y + b, top), Material.STONE, skip=("+z",))
+    half_t = plan.arcade_m / 2
+    mb.box((x - b, y - half_t, top - 0.3), (x + b, y + half_t, top), Material.STONE, skip=("+z",))
 
 
 def _pew(mb: MeshBuilder, x0: float, y0: float, y1: float) -> None:
