@@ -244,7 +244,7 @@ class MissionTransfer:
         partner = (msg.get_srcSystem(), msg.get_srcComponent())  # type: ignore[attr-defined]
         mission_type = int(getattr(msg, "mission_type", 0))
         items = self.store.get(mission_type)
-        send(mavlink.MAVLink_mission_count_message(*partner, len(items), mission_type, self.store.version))
+        send(mavlink.MAVLink_mission_count_message(*partner, len(items), mission_type))
 
     def _on_request(self, msg: object, send: Send) -> None:
         partner = (msg.get_srcSystem(), msg.get_srcComponent())  # type: ignore[attr-defined]

@@ -278,6 +278,8 @@ class Sitl:
         self._rates = {name: rate for name, rate in DEFAULT_RATES_HZ.items()}
         self._next_due = {name: 0.0 for name in self._rates}
         self._ground_down_m = self._ground_below(config.spawn_map_m)
+        if math.isfinite(self._ground_down_m):
+            self.vehicle.place((0.0, 0.0, self._ground_down_m))  # at rest on the floor under the spawn
         self._sphere = _sphere_directions()
         self._last_center: npt.NDArray[np.float64] | None = None
         self._battery_used = 0.0
@@ -401,20 +403,20 @@ class Sitl:
 
     # -- world -----------------------------------------------------------------------------
     def _ground_below(self, point_map: tuple[float, float, float] | npt.NDArray[np.float64]) -> float:
-        """NED down of the floor under a map point (the collision centre sits radius above)."""
-        origin = np.asarray(point_map, dtype=np.float64) + (0.0, 0.0, self.config.collision_radius_m)
+        """NED down the body origin has when resting on the floor under a map point (inf: none)."""
+        origin = np.asarray(point_map, dtype=np.float64) + (0.0, 0.0, 0.05)
         hits = self.world.cast(origin.reshape(1, 3), np.array([[0.0, 0.0, -1.0]]), 100.0)
         if not np.isfinite(hits.distance_m[0]):
             return math.inf
         floor_z = origin[2] - hits.distance_m[0]
-        return -(floor_z - self.config.spawn_map_m[2])
+        return -(floor_z - self.config.spawn_map_m[2]) - self.config.vehicle.rest_height_m
 
     def _check_collision(self) -> None:
         if self.mesh is None or self.commander.crashed:
             return
         radius = self.config.collision_radius_m
         pos_map = self.frame.ned_to_map(self.vehicle.p)
-        center = pos_map + (0.0, 0.0, radius)
+        center = pos_map
         self._ground_down_m = self._ground_below(pos_map)
         hits = self.world.cast(center.reshape(1, 3), self._sphere, radius * 0.999)
         hit = np.isfinite(hits.distance_m)

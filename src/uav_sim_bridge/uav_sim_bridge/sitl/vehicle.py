@@ -22,7 +22,11 @@ _NAN = float("nan")
 
 @dataclass(frozen=True)
 class VehicleConfig:
-    """Airframe, inner-loop lags, environment (wind, noise) and contact behaviour."""
+    """Airframe, inner-loop lags, environment (wind, noise) and contact behaviour.
+
+    ``rest_height_m`` is how high the body origin (where the LiDAR sits) is above the floor
+    when landed; the spawn point on the floor is the local NED origin.
+    """
 
     mass_kg: float = 1.5
     thrust_to_weight: float = 2.5
@@ -36,6 +40,7 @@ class VehicleConfig:
     position_noise_std_m: float = 0.0
     velocity_noise_std_mps: float = 0.0
     crash_speed_mps: float = 2.5
+    rest_height_m: float = 0.1
     seed: int = 0
 
     def __post_init__(self) -> None:
@@ -51,7 +56,7 @@ class VehicleConfig:
                 raise ValueError(f"{name} must be positive, got {value}")
         if not self.thrust_to_weight > 1.2:
             raise ValueError(f"thrust_to_weight must exceed 1.2 to fly, got {self.thrust_to_weight}")
-        for name in ("linear_drag_n_per_mps", "quadratic_drag_n_per_mps2", "gust_std_mps",
+        for name in ("linear_drag_n_per_mps", "quadratic_drag_n_per_mps2", "gust_std_mps", "rest_height_m",
                      "position_noise_std_m", "velocity_noise_std_mps"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0.0):
