@@ -78,6 +78,9 @@ class PlannerConfig:
     """Parameters of :func:`scan_area_planner.pipeline.plan_scan_areas` (metres, degrees).
 
     ``geofence_m`` is empty (no fence) or ``(xmin, ymin, zmin, xmax, ymax, zmax)`` in map ENU.
+    A footprint rectangle none of whose samples the sensor can frame (e.g. a floor patch under
+    a level LiDAR) or whose region is empty is halved along each side longer than
+    ``2 * min_split_m``, at most ``max_split_depth`` times.
     ``free_space_seed_m`` is empty (take the largest free component) or a point inside the
     space the drone flies in (e.g. the spawn); viewpoints outside its component are dropped.
     """
@@ -96,6 +99,8 @@ class PlannerConfig:
     max_planes_per_hole: int = 3
     min_plane_points: int = 6
     min_rectangle_m: float = 0.1
+    min_split_m: float = 0.3
+    max_split_depth: int = 3
     seed: int = 0
     voxel_size_m: float = 0.1
     min_enclosed_directions: int = 5
@@ -105,7 +110,7 @@ class PlannerConfig:
 
     def __post_init__(self) -> None:
         for name in ("d_min_m", "d_max_m", "sample_spacing_m", "ransac_threshold_m",
-                     "min_rectangle_m", "voxel_size_m"):
+                     "min_rectangle_m", "min_split_m", "voxel_size_m"):
             _check_positive(name, getattr(self, name))
         if not self.d_max_m > self.d_min_m:
             raise ValueError(f"d_max_m ({self.d_max_m}) must exceed d_min_m ({self.d_min_m})")
@@ -125,6 +130,8 @@ class PlannerConfig:
             raise ValueError(f"planar_inlier_ratio must be in (0, 1], got {self.planar_inlier_ratio}")
         if self.max_planes_per_hole < 1:
             raise ValueError(f"max_planes_per_hole must be >= 1, got {self.max_planes_per_hole}")
+        if self.max_split_depth < 0:
+            raise ValueError(f"max_split_depth must be >= 0, got {self.max_split_depth}")
         if self.min_plane_points < 3:
             raise ValueError(f"min_plane_points must be >= 3, got {self.min_plane_points}")
         if not 0 <= self.min_enclosed_directions <= 6:

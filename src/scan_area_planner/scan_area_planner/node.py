@@ -17,7 +17,8 @@ from visualization_msgs.msg import MarkerArray
 
 from scan_area_planner.config import PlannerConfig, SensorModel
 from scan_area_planner.messages import boundaries_from_pointcloud2, clusters_to_pointcloud2, plan_markers
-from scan_area_planner.pipeline import HoleInput, plan_scan_areas
+from scan_area_planner.occupancy import OccupancyMap
+from scan_area_planner.pipeline import HoleInput, occupancy_for, plan_scan_areas
 from scan_area_planner.region_sampling import limits_of
 
 __all__ = ["ScanAreaPlannerNode", "main"]
@@ -33,6 +34,7 @@ class ScanAreaPlannerNode(Node):
         self.frame_id = str(self.declare_parameter("frame_id", "map").value)
         self.holes: list[HoleInput] | None = None
         self.cloud: np.ndarray | None = None
+        self.occupancy: OccupancyMap | None = None
         self.stamp_ns = 0
         self.dirty = False
         self.clusters_pub = self.create_publisher(PointCloud2, "scan_areas/clusters", LATCHED_QOS)
@@ -52,17 +54,20 @@ class ScanAreaPlannerNode(Node):
     def on_cloud(self, msg: PointCloud2) -> None:
         """Keep the latest cloud and mark the plan stale."""
         self.cloud, _ = pointcloud2_to_arrays(msg)
+        self.occupancy = None
         self.stamp_ns = max(self.stamp_ns, from_time_msg(msg.header.stamp))
         self.dirty = True
 
     @guarded_callback
     def replan(self) -> None:
-        """Plan once both inputs are known and one of them changed since the last plan."""
+        """Plan once both inputs are known and one changed; the occupancy map is kept per cloud."""
         if not self.dirty or self.holes is None or self.cloud is None:
             return
         self.dirty = False
         began = time.perf_counter()
-        plan = plan_scan_areas(self.holes, self.cloud, self.sensor, self.params)
+        if self.occupancy is None:
+            self.occupancy = occupancy_for(self.cloud, self.params)
+        plan = plan_scan_areas(self.holes, self.occupancy, self.sensor, self.params)
         self.clusters_pub.publish(clusters_to_pointcloud2(plan, frame_id=self.frame_id, stamp_ns=self.stamp_ns))
         self.markers_pub.publish(plan_markers(plan, limits_of(self.params), frame_id=self.frame_id, stamp_ns=self.stamp_ns))
         self.get_logger().info(

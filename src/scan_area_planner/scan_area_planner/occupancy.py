@@ -3,17 +3,16 @@
 Occupied voxels hold cloud points. The building's free space is the set of empty voxels
 enclosed by occupied ones along at least ``min_enclosed_directions`` of the six axis
 directions (indoors every axis line meets a wall, floor or ceiling; outside at least two
-escape), restricted to one connected component of the configuration space (voxels at least
-the clearance from occupied ones), so that the inside of furniture or a closed-off void is not
-free space. Visibility walks each segment voxel by voxel (Amanatides-Woo) in numba.
+escape), restricted to one connected component of the configuration space (cells at least
+half the clearance from occupied ones, in chessboard distance), so that the inside of furniture or a closed-off void is not
+free space (computed on a grid twice as coarse). Visibility probes each segment every half
+voxel through the occupancy dilated by one voxel, vectorised in numpy.
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
-import numba
 import numpy as np
 import numpy.typing as npt
 from scipy import ndimage
@@ -24,55 +23,9 @@ from scan_area_planner.errors import PlannerError
 __all__ = ["OccupancyMap", "build_occupancy", "segments_blocked"]
 
 _MAX_VOXELS = 40_000_000
+_PROBES_PER_CHUNK = 2_000_000
+_COARSE = 2
 _PAD_VOXELS = 3
-
-
-@numba.njit(cache=True, nogil=True)
-def _walk_blocked(
-    occ: np.ndarray, origin: np.ndarray, voxel_m: float, starts: np.ndarray, ends: np.ndarray
-) -> np.ndarray:  # pragma: no cover - compiled
-    n = starts.shape[0]
-    nx, ny, nz = occ.shape
-    out = np.zeros(n, dtype=np.bool_)
-    for r in range(n):
-        p0 = np.empty(3)
-        d = np.empty(3)
-        for k in range(3):
-            p0[k] = (starts[r, k] - origin[k]) / voxel_m
-            d[k] = (ends[r, k] - origin[k]) / voxel_m - p0[k]
-        idx = np.empty(3, dtype=np.int64)
-        step = np.empty(3, dtype=np.int64)
-        t_max = np.empty(3)
-        t_delta = np.empty(3)
-        for k in range(3):
-            idx[k] = math.floor(p0[k])
-            if d[k] > 0.0:
-                step[k] = 1
-                t_delta[k] = 1.0 / d[k]
-                t_max[k] = (idx[k] + 1.0 - p0[k]) / d[k]
-            elif d[k] < 0.0:
-                step[k] = -1
-                t_delta[k] = -1.0 / d[k]
-                t_max[k] = (idx[k] - p0[k]) / d[k]
-            else:
-                step[k] = 0
-                t_delta[k] = np.inf
-                t_max[k] = np.inf
-        while True:
-            if 0 <= idx[0] < nx and 0 <= idx[1] < ny and 0 <= idx[2] < nz:
-                if occ[idx[0], idx[1], idx[2]]:
-                    out[r] = True
-                    break
-            axis = 0
-            if t_max[1] < t_max[axis]:
-                axis = 1
-            if t_max[2] < t_max[axis]:
-                axis = 2
-            if t_max[axis] > 1.0:
-                break
-            idx[axis] += step[axis]
-            t_max[axis] += t_delta[axis]
-    return out
 
 
 def segments_blocked(
@@ -82,16 +35,36 @@ def segments_blocked(
     starts_m: npt.NDArray[np.float64],
     ends_m: npt.NDArray[np.float64],
 ) -> npt.NDArray[np.bool_]:
-    """Whether each segment ``starts_m[i] -> ends_m[i]`` passes through an occupied voxel."""
-    if len(starts_m) == 0:
-        return np.zeros(0, dtype=bool)
-    return _walk_blocked(
-        np.ascontiguousarray(occupied),
-        np.ascontiguousarray(origin_m, dtype=np.float64),
-        float(voxel_m),
-        np.ascontiguousarray(starts_m, dtype=np.float64),
-        np.ascontiguousarray(ends_m, dtype=np.float64),
-    )
+    """Whether each segment ``starts_m[i] -> ends_m[i]`` passes through an occupied voxel.
+
+    Each segment is probed every half voxel (end points included), vectorised in chunks; on
+    the dilated grid this catches every obstacle the segment passes within a voxel of.
+    """
+    n = len(starts_m)
+    out = np.zeros(n, dtype=bool)
+    if n == 0:
+        return out
+    shape = np.asarray(occupied.shape)
+    flat = occupied.ravel()
+    strides = np.array([occupied.shape[1] * occupied.shape[2], occupied.shape[2], 1], dtype=np.int64)
+    delta = ends_m - starts_m
+    steps = np.ceil(np.linalg.norm(delta, axis=1) / (0.5 * voxel_m)).astype(np.int64) + 1
+    first = 0
+    while first < n:
+        last = first + max(1, int(np.searchsorted(np.cumsum(steps[first:]), _PROBES_PER_CHUNK)))
+        last = min(last, n)
+        counts = steps[first:last]
+        owner = np.repeat(np.arange(first, last), counts)
+        offsets = np.arange(owner.size) - np.repeat(np.cumsum(counts) - counts, counts)
+        frac = offsets / np.maximum(np.repeat(counts, counts) - 1, 1)
+        probes = starts_m[owner] + delta[owner] * frac[:, None]
+        idx = np.floor((probes - origin_m) / voxel_m).astype(np.int64)
+        inside = np.all((idx >= 0) & (idx < shape), axis=1)
+        hit = np.zeros(owner.size, dtype=bool)
+        hit[inside] = flat[idx[inside] @ strides]
+        out[first:last] = np.bincount(owner[hit] - first, minlength=last - first) > 0
+        first = last
+    return out
 
 
 def _enclosed_count(occ: npt.NDArray[np.bool_]) -> npt.NDArray[np.uint8]:
@@ -107,13 +80,15 @@ def _enclosed_count(occ: npt.NDArray[np.bool_]) -> npt.NDArray[np.uint8]:
 
 @dataclass(frozen=True)
 class OccupancyMap:
-    """Voxel grid over the cloud (index ``floor((p - origin_m) / voxel_m)``) and its free space."""
+    """Voxel grid over the cloud (index ``floor((p - origin_m) / voxel_m)``) and its free space
+    (a grid of ``free_voxel_m`` cells from the same origin)."""
 
     origin_m: npt.NDArray[np.float64]
     voxel_m: float
     occupied: npt.NDArray[np.bool_]
     thick: npt.NDArray[np.bool_]
     free: npt.NDArray[np.bool_]
+    free_voxel_m: float
     tree: cKDTree
     centroid_m: npt.NDArray[np.float64]
 
@@ -130,7 +105,8 @@ class OccupancyMap:
 
     def in_free_space(self, points_m: npt.NDArray[np.float64]) -> npt.NDArray[np.bool_]:
         """Whether each point lies in the building's free space (see the module docstring)."""
-        idx, inside = self.index(points_m)
+        idx = np.floor((np.atleast_2d(points_m) - self.origin_m) / self.free_voxel_m).astype(np.int64)
+        inside = np.all((idx >= 0) & (idx < np.asarray(self.free.shape)), axis=1)
         out = np.zeros(len(idx), dtype=bool)
         ii = idx[inside]
         out[inside] = self.free[ii[:, 0], ii[:, 1], ii[:, 2]]
@@ -156,7 +132,10 @@ def build_occupancy(
 ) -> OccupancyMap:
     """Occupancy map of the cloud; the voxel grows if the grid would exceed 40 M voxels."""
     pts = np.asarray(points_m, dtype=np.float64)
-    pts = pts[np.all(np.isfinite(pts), axis=1)]
+    if pts.ndim != 2 or pts.shape[1] != 3:
+        raise PlannerError(f"the cloud must be N x 3 points, got shape {pts.shape}")
+    if not np.isfinite(pts).all():
+        pts = pts[np.all(np.isfinite(pts), axis=1)]
     if len(pts) < 3:
         raise PlannerError(f"the cloud has {len(pts)} finite points; at least 3 are needed")
     lo, hi = pts.min(axis=0), pts.max(axis=0)
@@ -169,17 +148,24 @@ def build_occupancy(
     occupied = np.zeros(tuple(shape), dtype=bool)
     idx = np.floor((pts - origin) / voxel_m).astype(np.int64)
     occupied[idx[:, 0], idx[:, 1], idx[:, 2]] = True
-    thick = ndimage.binary_dilation(occupied, structure=np.ones((3, 3, 3), dtype=bool))
-    enclosed = _enclosed_count(occupied) >= min_enclosed_directions
-    distance = ndimage.distance_transform_edt(~occupied) * voxel_m
-    cspace = enclosed & ~occupied & (distance >= max(clearance_m - voxel_m, 0.0))
+    thick = ndimage.maximum_filter(occupied, size=3)
+    coarse_m = _COARSE * voxel_m
+    cshape = np.floor((hi - origin) / coarse_m).astype(np.int64) + 1 + _PAD_VOXELS
+    coarse = np.zeros(tuple(cshape), dtype=bool)
+    cidx = idx // _COARSE
+    coarse[cidx[:, 0], cidx[:, 1], cidx[:, 2]] = True
+    enclosed = _enclosed_count(coarse) >= min_enclosed_directions
+    # (chessboard distance - 1) cells is the least gap between a cell and the nearest occupied
+    # one; half the clearance keeps doorways the drone fits through connected
+    gap_m = (ndimage.distance_transform_cdt(~coarse, metric="chessboard") - 1) * coarse_m
+    cspace = enclosed & ~coarse & (gap_m >= 0.5 * clearance_m)
     labels, count = ndimage.label(cspace)
     free = np.zeros_like(cspace)
     if count:
         chosen = 0
         if seed_m is not None:
-            s = np.floor((np.asarray(seed_m) - origin) / voxel_m).astype(np.int64)
-            if np.all((s >= 0) & (s < shape)):
+            s = np.floor((np.asarray(seed_m) - origin) / coarse_m).astype(np.int64)
+            if np.all((s >= 0) & (s < cshape)):
                 chosen = int(labels[s[0], s[1], s[2]])
             if chosen == 0:
                 raise PlannerError(f"free_space_seed_m {tuple(seed_m)} is not in the cloud's free space")
@@ -194,6 +180,7 @@ def build_occupancy(
         occupied=occupied,
         thick=thick,
         free=free,
-        tree=cKDTree(pts),
+        free_voxel_m=float(coarse_m),
+        tree=cKDTree(pts, balanced_tree=False, compact_nodes=False),
         centroid_m=pts.mean(axis=0),
     )

@@ -14,14 +14,16 @@ from scan_area_planner.config import PlannerConfig, SensorModel
 from scan_area_planner.errors import PlannerError
 from scan_area_planner.occupancy import OccupancyMap, build_occupancy
 from scan_area_planner.plane_fit import Plane, fit_hole_planes
-from scan_area_planner.rectangles import Rectangle, bounding_rectangle, split_rectangle
+from scan_area_planner.rectangles import Rectangle, bounding_rectangle, plane_basis, split_rectangle
 from scan_area_planner.region_sampling import (
     REJECTION_REASONS,
     farthest_point_subset,
     filter_candidates,
     sample_candidates,
     share_between,
+    slab_of,
 )
+from scan_area_planner.scan_region import fibonacci_hemisphere
 
 __all__ = [
     "Cluster",
@@ -31,6 +33,7 @@ __all__ = [
     "PlannedRectangle",
     "ScanPlan",
     "Viewpoint",
+    "occupancy_for",
     "orient_open_side",
     "plan_scan_areas",
 ]
@@ -141,28 +144,65 @@ def orient_open_side(
     occupancy: OccupancyMap,
     config: PlannerConfig,
 ) -> npt.NDArray[np.float64]:
-    """The plane normal turned towards the open side: the one with more free space in front.
+    """The plane normal turned towards the open side: the side the scanner looked from.
 
-    Probes along both normal directions between d_min and d_max are tested against the
-    building's free space; a tie goes to the side facing the cloud's centroid.
+    On each side, probes over the half-space between d_min and d_max count when they lie in
+    the building's free space and see ``point_m`` through the occupancy (as the TLS stations
+    once did); the side with more wins. Ties fall back to free probes alone, then to the side
+    facing the cloud's centroid.
     """
-    steps = np.linspace(0.5 * config.d_min_m, config.d_max_m, 8)
-    scores = []
+    directions = fibonacci_hemisphere(64)
+    distances = np.linspace(0.5 * config.d_min_m, config.d_max_m, 4)
+    slab = slab_of(config, occupancy.voxel_m)
+    u, v = plane_basis(normal)
+    seen, free = [], []
     for sign in (1.0, -1.0):
-        probes = point_m + sign * steps[:, None] * normal
-        scores.append(int(occupancy.in_free_space(probes).sum()))
-    if scores[0] != scores[1]:
-        return normal if scores[0] > scores[1] else -normal
+        basis = np.stack([u, v, sign * normal])
+        probes = (point_m + (directions @ basis)[None, :, :] * distances[:, None, None]).reshape(-1, 3)
+        in_free = occupancy.in_free_space(probes)
+        visible = np.zeros(len(probes), dtype=bool)
+        if in_free.any():
+            starts = probes[in_free]
+            height = (starts - point_m) @ (sign * normal)
+            keep = np.clip(1.0 - slab / np.maximum(height, 1e-9), 0.0, 1.0)
+            ends = starts + (point_m - starts) * keep[:, None]
+            visible[in_free] = ~occupancy.blocked(starts, ends)
+        seen.append(int(visible.sum()))
+        free.append(int(in_free.sum()))
+    for scores in (seen, free):
+        if scores[0] != scores[1]:
+            return normal if scores[0] > scores[1] else -normal
     towards = float((occupancy.centroid_m - point_m) @ normal)
     return normal if towards >= 0.0 else -normal
 
 
-def _cloud_points(cloud: object) -> npt.NDArray[np.float64]:
-    points = getattr(cloud, "points_m", cloud)
-    arr = np.asarray(points, dtype=np.float64)
-    if arr.ndim != 2 or arr.shape[1] != 3:
-        raise PlannerError(f"the cloud must be N x 3 points, got shape {arr.shape}")
-    return arr
+def occupancy_for(cloud: object, params: PlannerConfig) -> OccupancyMap:
+    """The occupancy map ``plan_scan_areas`` builds from a cloud; build it once to re-plan fast.
+
+    ``cloud`` is an N x 3 array (map ENU metres) or an object with ``points_m``.
+    """
+    points = np.asarray(getattr(cloud, "points_m", cloud), dtype=np.float64)
+    return build_occupancy(
+        points,
+        voxel_m=params.voxel_size_m,
+        clearance_m=params.clearance_m,
+        min_enclosed_directions=params.min_enclosed_directions,
+        seed_m=np.asarray(params.free_space_seed_m) if params.free_space_seed_m else None,
+    )
+
+
+def _halve(
+    rect: Rectangle, loop: npt.NDArray[np.float64] | None, params: PlannerConfig, depth: int
+) -> list[Rectangle]:
+    """Split a rectangle no viewpoint can frame in two along each side long enough, or []."""
+    if depth >= params.max_split_depth:
+        return []
+    width, height = 2.0 * rect.half_width_m, 2.0 * rect.half_height_m
+    split_w = width / 2.0 if width >= 2.0 * params.min_split_m else width
+    split_h = height / 2.0 if height >= 2.0 * params.min_split_m else height
+    if split_w == width and split_h == height:
+        return []
+    return split_rectangle(rect, split_w * (1 + 1e-9), split_h * (1 + 1e-9), loop)
 
 
 def _reason_text(n_sampled: int, rejected: dict[str, int]) -> str:
@@ -180,29 +220,22 @@ def plan_scan_areas(
 ) -> ScanPlan:
     """Plan the viewpoint clusters that scan every hole (thesis 4.1-4.3.2 plus visibility).
 
-    ``cloud`` is an N x 3 array (map ENU metres) or an object with ``points_m``. Holes that
-    cannot be scanned are listed in ``ScanPlan.infeasible`` with the reason.
+    ``cloud`` is an N x 3 array (map ENU metres), an object with ``points_m``, or an
+    :class:`OccupancyMap` from :func:`occupancy_for` with the same ``params`` (re-planning).
+    Holes that cannot be scanned are listed in ``ScanPlan.infeasible`` with the reason.
     """
     if params.d_max_m > sensor.max_range_m:
         raise PlannerError(f"d_max_m ({params.d_max_m}) exceeds the sensor range ({sensor.max_range_m} m)")
     timings: dict[str, float] = {}
     t0 = time.perf_counter()
-    points = _cloud_points(cloud)
-    seed_point = np.asarray(params.free_space_seed_m) if params.free_space_seed_m else None
-    occupancy = build_occupancy(
-        points,
-        voxel_m=params.voxel_size_m,
-        clearance_m=params.clearance_m,
-        min_enclosed_directions=params.min_enclosed_directions,
-        seed_m=seed_point,
-    )
+    occupancy = cloud if isinstance(cloud, OccupancyMap) else occupancy_for(cloud, params)
     timings["occupancy"] = time.perf_counter() - t0
     footprint_w, footprint_h = params.footprint_m(sensor)
 
     t0 = time.perf_counter()
     reports: list[HolePlaneReport] = []
     infeasible: list[Infeasible] = []
-    pending: list[tuple[int, int, Rectangle]] = []
+    pending: list[tuple[int, int, Rectangle, npt.NDArray[np.float64] | None, int]] = []
     for hole in holes:
         boundary = np.asarray(hole.boundary_m, dtype=np.float64)
         if boundary.ndim != 2 or boundary.shape[1] != 3 or not np.all(np.isfinite(boundary)):
@@ -230,7 +263,7 @@ def plan_scan_areas(
             rect = bounding_rectangle(segment.points_m, segment.plane.point_m, normal, min_size_m=params.min_rectangle_m)
             loop = segment.points_m if fitted.planar else None
             for tile in split_rectangle(rect, footprint_w, footprint_h, loop):
-                pending.append((hole.hole_id, index, tile))
+                pending.append((hole.hole_id, index, tile, loop, 0))
         reports.append(
             HolePlaneReport(
                 hole_id=hole.hole_id,
@@ -248,12 +281,18 @@ def plan_scan_areas(
     n_sampled = 0
     kept: list[tuple[int, Rectangle, npt.NDArray[np.float64], npt.NDArray[np.float64], npt.NDArray[np.float64]]] = []
     records: list[tuple[int, int, Rectangle, int, dict[str, int], int | None]] = []
-    for hole_id, plane_index, rect in pending:
+    while pending:
+        hole_id, plane_index, rect, loop, depth = pending.pop(0)
         samples = sample_candidates(rect, params)
         found = filter_candidates(samples, rect, sensor, params, occupancy)
         n_sampled += found.n_sampled
         for k, v in found.rejected.items():
             total_rejected[k] += v
+        if not len(found.positions_m) and (found.n_sampled == 0 or found.rejected["field_of_view"]):
+            halves = _halve(rect, loop, params, depth)
+            if halves:
+                pending[:0] = [(hole_id, plane_index, tile, loop, depth + 1) for tile in halves]
+                continue
         slot: int | None = None
         if len(found.positions_m):
             pick = farthest_point_subset(found.positions_m, params.max_samples_per_cluster)

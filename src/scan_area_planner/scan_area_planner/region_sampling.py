@@ -27,6 +27,7 @@ __all__ = [
     "limits_of",
     "sample_candidates",
     "share_between",
+    "slab_of",
 ]
 
 #: Checks in the order they are applied; a rejected sample counts under the first that fails.

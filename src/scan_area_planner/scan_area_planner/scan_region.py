@@ -33,7 +33,7 @@ __all__ = [
     "sample_region_boundary",
 ]
 
-_BISECTION_STEPS = 48
+_BISECTION_STEPS = 32
 
 
 @dataclass(frozen=True)
@@ -119,7 +119,7 @@ def sample_region_boundary(
     """
     layers = [0.0, 1.0] + [(i + 1) / (interior_layers + 1) for i in range(interior_layers)]
     basis = np.stack([rect.u_axis, rect.v_axis, rect.normal])
-    probe = fibonacci_hemisphere(512)
+    probe = fibonacci_hemisphere(256)
     t_in, t_out = ray_intervals(rect, probe, limits)
     ok = t_out - t_in >= 2.0 * margin_m
     if not ok.any():
