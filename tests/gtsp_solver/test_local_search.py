@@ -7,7 +7,7 @@ import itertools
 import numpy as np
 
 from gtsp_solver import local_search as ls
-from gtsp_solver.solver import _prepare
+from gtsp_solver.solver import SolverConfig, _Memetic, _prepare
 
 from .conftest import random_instance
 
@@ -15,7 +15,7 @@ from .conftest import random_instance
 def _model(seed: int, n_clusters: int, *, symmetric: bool = True):  # type: ignore[no-untyped-def]
     instance = random_instance(seed, n_clusters, 4, symmetric=symmetric)
     model = _prepare(instance)
-    nbr = ls.cluster_neighbors(model.D, model.X, model.zin, model.members, model.offsets, 8)
+    nbr = _Memetic(model, SolverConfig(neighbors=8)).nbr
     rng = np.random.default_rng(seed)
     order = rng.permutation(n_clusters)
     t = np.array([model.members[model.offsets[c]] for c in order], dtype=np.int64)
@@ -72,9 +72,17 @@ def test_local_search_reaches_a_local_optimum() -> None:
     assert instance.tour_cost(opt) < instance.tour_cost(t)
 
 
+def test_cluster_distances_are_cheapest_edges_either_way() -> None:
+    instance, model, _, _ = _model(10, 6, symmetric=False)
+    dist = ls.cluster_distances(model.D, model.X, model.zin, model.members, model.offsets)
+    a, b = instance.clusters[1], instance.clusters[4]
+    sub = instance.cost_matrix[np.ix_(a, b)]
+    assert dist[1, 4] == min(sub.min(), instance.cost_matrix[np.ix_(b, a)].min())
+
+
 def test_ruin_recreate_returns_a_complete_tour() -> None:
     instance, model, _, t = _model(9, 20)
-    order = ls.cluster_distance_order(model.D, model.X, model.zin, model.members, model.offsets)
+    order = _Memetic(model, SolverConfig()).order
     out = ls.ruin_recreate(model.D, model.X, model.zin, t, model.members, model.offsets,
                            model.cluster_of, order, 3, 6, np.arange(6)[::-1].copy())
     instance.check_tour(out)

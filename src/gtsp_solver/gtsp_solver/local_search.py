@@ -17,7 +17,7 @@ import numpy as np
 from numba import njit
 
 __all__ = [
-    "cluster_neighbors",
+    "cluster_distances",
     "cluster_optimize",
     "edge_cost",
     "insertion_pass",
@@ -66,10 +66,9 @@ def _prefix(D, X, zin, t, fwd, bwd):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True)
-def cluster_neighbors(D, X, zin, members, offsets, k):  # type: ignore[no-untyped-def]
-    """The k nearest other clusters of each cluster by the cheapest edge either way, (m, k)."""
+def cluster_distances(D, X, zin, members, offsets):  # type: ignore[no-untyped-def]
+    """m x m cheapest edge either way between every two clusters (inf on the diagonal)."""
     m = offsets.size - 1
-    k = min(k, m - 1)
     dist = np.full((m, m), np.inf)
     for a in range(m):
         for b in range(a + 1, m):
@@ -78,22 +77,22 @@ def cluster_neighbors(D, X, zin, members, offsets, k):  # type: ignore[no-untype
                 u = members[ui]
                 for vi in range(offsets[b], offsets[b + 1]):
                     v = members[vi]
-                    d = min(edge_cost(D, X, zin, u, v), edge_cost(D, X, zin, v, u))
+                    if D.shape[0] > 0:
+                        d = min(D[u, v], D[v, u])
+                    elif u >= X.shape[0] or v >= X.shape[0]:
+                        d = 0.0
+                    else:
+                        d = 0.0
+                        for k in range(X.shape[1]):
+                            e = X[u, k] - X[v, k]
+                            d += e * e
                     if d < best:
                         best = d
+            if D.shape[0] == 0:
+                best = np.sqrt(best)
             dist[a, b] = best
             dist[b, a] = best
-    nbr = np.empty((m, max(k, 0)), dtype=np.int64)
-    for a in range(m):
-        order = np.argsort(dist[a], kind="mergesort")
-        w = 0
-        for b in order:
-            if w >= k:
-                break
-            if b != a:
-                nbr[a, w] = b
-                w += 1
-    return nbr
+    return dist
 
 
 @njit(cache=True)
@@ -395,22 +394,16 @@ def local_search(D, X, zin, t, members, offsets, cluster_of, nbr, eps, max_or_le
 
 
 @njit(cache=True)
-def cluster_distance_order(D, X, zin, members, offsets):  # type: ignore[no-untyped-def]
-    """Every cluster's other clusters sorted by the cheapest edge either way, (m, m - 1)."""
-    m = offsets.size - 1
-    return cluster_neighbors(D, X, zin, members, offsets, m - 1)
-
-
-@njit(cache=True)
 def ruin_recreate(D, X, zin, t, members, offsets, cluster_of, order, seed_cluster, k, picks):  # type: ignore[no-untyped-def]
-    """Remove ``seed_cluster`` and its k - 1 nearest clusters (k <= m - 2), then reinsert them
+    """Remove ``seed_cluster`` and its k - 1 nearest clusters (``order[c]``: clusters by distance
+    from c, c first; k <= m - 2), then reinsert them
     one by one (in the order of ``picks``, a permutation of 0..k-1) at the cheapest edge with
     their cheapest node; returns the new tour."""
     m = t.size
     removed = np.empty(k, dtype=np.int64)
     removed[0] = seed_cluster
     for r in range(1, k):
-        removed[r] = order[seed_cluster, r - 1]
+        removed[r] = order[seed_cluster, r]
     gone = np.zeros(offsets.size - 1, dtype=np.bool_)
     for r in range(k):
         gone[removed[r]] = True

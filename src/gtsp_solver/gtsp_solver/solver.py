@@ -15,8 +15,7 @@ import numpy as np
 from gtsp_solver.errors import InfeasibleError
 from gtsp_solver.instance import GtspInstance, Tour
 from gtsp_solver.local_search import (
-    cluster_distance_order,
-    cluster_neighbors,
+    cluster_distances,
     local_search,
     ruin_recreate,
     sequence_cost,
@@ -166,10 +165,11 @@ class _Memetic:
         self.config = config
         self.rng = np.random.default_rng(config.seed)
         self.m = model.offsets.size - 1
-        self.order = cluster_distance_order(model.D, model.X, model.zin, model.members,
-                                            model.offsets)
-        self.nbr = cluster_neighbors(model.D, model.X, model.zin, model.members, model.offsets,
-                                     config.neighbors)
+        dist = cluster_distances(model.D, model.X, model.zin, model.members, model.offsets)
+        np.fill_diagonal(dist, -1.0)
+        self.order = np.ascontiguousarray(np.argsort(dist, axis=1, kind="stable"))
+        k = min(config.neighbors, self.m - 1)
+        self.nbr = np.ascontiguousarray(self.order[:, 1:k + 1])
 
     def cost(self, t: np.ndarray) -> float:
         mo = self.model
