@@ -12,14 +12,14 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Literal
 
+from holefill.node import guarded_callback, run_node
+from holefill.params import declare_config
+from holefill.qos import LATCHED_QOS, STATE_QOS, STREAM_QOS
 from nav_msgs.msg import Odometry, Path
 from rclpy.node import Node
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
-from holefill.node import guarded_callback, run_node
-from holefill.params import declare_config
-from holefill.qos import LATCHED_QOS, STATE_QOS, STREAM_QOS
 from uav_sim_bridge.flight.autopilot import Autopilot
 from uav_sim_bridge.flight.mavlink_link import LinkConfig, MavlinkLink
 from uav_sim_bridge.flight.messages import path_to_trajectory, telemetry_to_odometry
@@ -63,7 +63,7 @@ class BridgeNode(Node):
         self.link = MavlinkLink(LinkConfig(url=cfg.connection, link_timeout_s=cfg.link_timeout_s))
         self.link.open()
         self.autopilot = Autopilot(self.link, MapFrame(cfg.origin_map_m))
-        self.executor: MissionExecutor | None = None
+        self.flight: MissionExecutor | None = None
         self._last_boot_ms = -1
         self._odom_pub = self.create_publisher(Odometry, "uav/odometry", STREAM_QOS)
         self._state_pub = self.create_publisher(String, "uav/state", STATE_QOS)
@@ -85,7 +85,7 @@ class BridgeNode(Node):
 
     @guarded_callback
     def _on_trajectory(self, msg: Path) -> None:
-        if self.executor is not None and self.executor.status().state.value not in ("idle", "landed", "aborted", "failed"):
+        if self.flight is not None and self.flight.status().state.value not in ("idle", "landed", "aborted", "failed"):
             self.get_logger().warning("trajectory received during a flight: ignored until the flight ends")
             return
         traj = path_to_trajectory(msg)
@@ -94,19 +94,19 @@ class BridgeNode(Node):
             mission = mission_from_trajectory(
                 traj, self.autopilot.frame, spacing_m=self.config.mission_spacing_m, dwell_s=self.config.dwell_s
             )
-        if self.executor is not None:
-            self.executor.__exit__(None, None, None)
-        self.executor = MissionExecutor(self.autopilot, traj, self._executor_config(), mission=mission)
-        self.executor.__enter__()
+        if self.flight is not None:
+            self.flight.__exit__(None, None, None)
+        self.flight = MissionExecutor(self.autopilot, traj, self._executor_config(), mission=mission)
+        self.flight.__enter__()
         self.get_logger().info(f"trajectory of {traj.duration_s:.1f} s loaded")
         if self.config.auto_start:
-            self.executor.start()
+            self.flight.start()
 
     def _trigger(self, response: Trigger.Response, action: str) -> Trigger.Response:
-        if self.executor is None:
+        if self.flight is None:
             response.success, response.message = False, "no trajectory loaded"
         else:
-            response.success, response.message = getattr(self.executor, action)()
+            response.success, response.message = getattr(self.flight, action)()
         self.get_logger().info(f"{action}: {response.message}")
         return response
 
@@ -132,16 +132,16 @@ class BridgeNode(Node):
 
     @guarded_callback
     def _publish_state(self) -> None:
-        if self.executor is not None:
-            doc = self.executor.status().as_dict()
+        if self.flight is not None:
+            doc = self.flight.status().as_dict()
         else:
             doc = _idle_state(self)
         self._state_pub.publish(String(data=json.dumps(doc)))
 
     def destroy_node(self) -> None:
         """Stop the flight threads and release the link."""
-        if self.executor is not None:
-            self.executor.__exit__(None, None, None)
+        if self.flight is not None:
+            self.flight.__exit__(None, None, None)
         self.link.close()
         super().destroy_node()
 

@@ -15,15 +15,15 @@ from typing import Any, Literal
 
 import numpy as np
 import numpy.typing as npt
-
 from holefill.params import load_config
 from holefill.progress import Progress
+
 from uav_sim_bridge.flight.errors import FlightError
 from uav_sim_bridge.flight.occupancy_grid import GridConfig, OccupancyGrid
 from uav_sim_bridge.flight.path_planner import PathPlanner, PlannerConfig
 from uav_sim_bridge.flight.trajectory import FlightPlan, TrajectoryConfig, plan_flight
 
-__all__ = ["FlyCommand", "FlyConfig", "ReplayCommand", "mesh_cloud", "mesh_clearance_m"]
+__all__ = ["FlyCommand", "FlyConfig", "ReplayCommand", "mesh_clearance_m", "mesh_cloud"]
 
 
 @dataclass(frozen=True)
@@ -325,9 +325,9 @@ class FlyCommand:
 
 def _tour_path(tour: Any, stamp_ns: int) -> Any:
     from geometry_msgs.msg import PoseStamped
+    from holefill.stamps import to_time_msg
     from nav_msgs.msg import Path as PathMsg
 
-    from holefill.stamps import to_time_msg
     from uav_sim_bridge.sitl.frames import quat_from_yaw
 
     msg = PathMsg()

@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import numpy.typing as npt
 from geometry_msgs.msg import PoseStamped
+from holefill.stamps import from_time_msg, to_time_msg
 from nav_msgs.msg import Odometry, Path
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
-from holefill.stamps import from_time_msg, to_time_msg
 from uav_sim_bridge.flight.autopilot import Telemetry
 from uav_sim_bridge.flight.errors import FlightError
 from uav_sim_bridge.flight.trajectory import Trajectory

@@ -10,16 +10,17 @@ from __future__ import annotations
 
 import importlib
 import signal
+import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 from types import FrameType
 from typing import Any
 
-from rclpy.node import Node
-
 from holefill.node import run_node
 from holefill.params import declare_config
 from holefill.qos import LATCHED_QOS, STATE_QOS, STREAM_QOS
+from rclpy.node import Node
+
 from uav_sim_bridge.flight.errors import RecordingError
 from uav_sim_bridge.flight.recorder import RecorderConfig, ScanRecorder
 
@@ -39,15 +40,15 @@ LATCHED_TOPICS = frozenset({"uav/trajectory", "tour/waypoints", "cloud", "scan_a
 
 @dataclass(frozen=True)
 class RecorderNodeConfig:
-    """Bag directory, topics (``name=type``) and the chunk flush period."""
+    """Bag directory (empty: ``flight_YYYYmmdd_HHMMSS`` here), topics (``name=type``), chunk flush period."""
 
     output: str = ""
     topics: tuple[str, ...] = DEFAULT_TOPICS
     chunk_period_s: float = 1.0
 
     def __post_init__(self) -> None:
-        if not self.output:
-            raise ValueError("output (the bag directory) must be set")
+        if not self.chunk_period_s > 0.0:
+            raise ValueError(f"chunk_period_s must be > 0, got {self.chunk_period_s}")
         for entry in self.topics:
             name, _, msgtype = entry.partition("=")
             if not name or msgtype.count("/") != 2:
@@ -78,7 +79,8 @@ class RecorderNode(Node):
     def __init__(self) -> None:
         super().__init__("scan_recorder_node")
         self.config = declare_config(self, RecorderNodeConfig)
-        self.recorder = ScanRecorder(self.config.output, RecorderConfig(chunk_period_s=self.config.chunk_period_s))
+        output = self.config.output or time.strftime("flight_%Y%m%d_%H%M%S")
+        self.recorder = ScanRecorder(output, RecorderConfig(chunk_period_s=self.config.chunk_period_s))
         self.recorder.open()
         for entry in self.config.topics:
             topic, _, msgtype = entry.partition("=")
@@ -87,7 +89,7 @@ class RecorderNode(Node):
                 message_class(msgtype), topic, self._writer(topic), qos_for(topic), raw=True
             )
         self.create_timer(self.config.chunk_period_s, self.recorder.flush)
-        self.get_logger().info(f"recording {len(self.config.topics)} topics to {self.config.output}")
+        self.get_logger().info(f"recording {len(self.config.topics)} topics to {output}")
 
     def _writer(self, topic: str) -> Any:
         def write(data: bytes) -> None:

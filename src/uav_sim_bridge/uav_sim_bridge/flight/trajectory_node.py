@@ -10,15 +10,15 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
+from holefill.node import guarded_callback, run_node
+from holefill.params import declare_config
+from holefill.pointcloud2 import pointcloud2_to_arrays
+from holefill.qos import LATCHED_QOS
 from nav_msgs.msg import Path
 from rclpy.node import Node
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Float64MultiArray
 
-from holefill.node import guarded_callback, run_node
-from holefill.params import declare_config
-from holefill.pointcloud2 import pointcloud2_to_arrays
-from holefill.qos import LATCHED_QOS
 from uav_sim_bridge.flight.messages import matrix_to_multiarray, path_to_poses, trajectory_to_path
 from uav_sim_bridge.flight.occupancy_grid import GridConfig, OccupancyGrid
 from uav_sim_bridge.flight.path_planner import PathPlanner, PlannerConfig
