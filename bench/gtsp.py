@@ -69,6 +69,50 @@ def pyvrp_solve(instance: GtspInstance, limit_s: float, seed: int) -> tuple[floa
     return best, time.perf_counter() - t0
 
 
+def viewpoint_instance_like(m: int, size: int, seed: int) -> GtspInstance:
+    """m clusters of ``size`` 3D viewpoints (blobs of 0.8 m around hole centres in a
+    30 x 15 x 3 m room) plus a take-off point as the fixed start."""
+    rng = np.random.default_rng(seed)
+    centres = rng.random((m, 3)) * np.array([30.0, 15.0, 3.0])
+    pos = (centres[:, None, :] + rng.normal(0.0, 0.8, (m, size, 3))).reshape(-1, 3)
+    coords = np.vstack([pos, [[0.0, 0.0, 1.0]]])
+    clusters = tuple(np.arange(k * size, (k + 1) * size) for k in range(m))
+    return GtspInstance(clusters=(*clusters, np.array([m * size])), coords=coords,
+                        start=m * size, name=f"vp{m}x{size}")
+
+
+def run_viewpoints(args: argparse.Namespace) -> int:
+    """Viewpoint-sized instances: 1 s runs against the best of ``--long-runs`` long runs."""
+    rows = []
+    print(f"viewpoint instances: {args.limit:g} s runs vs best of {args.long_runs} runs of "
+          f"{args.long_limit:g} s")
+    print(f"{'instance':12s} {'reference':>10s} {'seed':>4s} {'cost':>10s} {'gap%':>7s} "
+          f"{'ttb_s':>6s}")
+    for spec in args.viewpoint_sizes.split(","):
+        m, size = (int(v) for v in spec.split("x"))
+        instance = viewpoint_instance_like(m, size, seed=m * 1000 + size)
+        ref = min(solve(instance, SolverConfig(time_limit_s=args.long_limit, seed=100 + s)).cost
+                  for s in range(args.long_runs))
+        for seed in range(args.seeds):
+            res = solve(instance, SolverConfig(time_limit_s=args.limit, seed=seed))
+            gap = 100.0 * (res.cost / ref - 1.0)
+            rows.append({"instance": instance.name, "m": m, "cluster_size": size, "seed": seed,
+                         "reference": ref, "cost": res.cost, "gap_pct": gap,
+                         "time_to_best_s": res.time_to_best_s, "seconds": res.seconds})
+            print(f"{instance.name:12s} {ref:10.3f} {seed:4d} {res.cost:10.3f} {gap:7.3f} "
+                  f"{res.time_to_best_s:6.2f}", flush=True)
+    summary = {"limit_s": args.limit, "long_runs": args.long_runs,
+               "long_limit_s": args.long_limit,
+               "mean_gap_pct": statistics.fmean(r["gap_pct"] for r in rows),
+               "runs_at_reference": sum(1 for r in rows if r["gap_pct"] <= 1e-9),
+               "runs": len(rows)}
+    print(json.dumps(summary, indent=2))
+    out = ROOT / "bench" / "results" / f"{args.name}.json"
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps({"summary": summary, "runs": rows}, indent=2) + "\n")
+    return 0
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--limit", type=float, default=30.0, help="seconds per run (default 30)")
@@ -81,7 +125,17 @@ def main() -> int:
                         help="stop our runs once the best known cost is reached")
     parser.add_argument("--name", default="gtsp", help="results file bench/results/NAME.json")
     parser.add_argument("--gtsplib", default=str(GTSPLIB), help="folder of the instances")
+    parser.add_argument("--viewpoints", action="store_true",
+                        help="run synthetic viewpoint-sized instances instead of GTSP-LIB")
+    parser.add_argument("--viewpoint-sizes", default="30x20,60x50,100x60,150x100",
+                        help="MxS list: M clusters of S viewpoints")
+    parser.add_argument("--long-runs", type=int, default=10, help="reference runs (default 10)")
+    parser.add_argument("--long-limit", type=float, default=10.0,
+                        help="seconds per reference run (default 10)")
     args = parser.parse_args()
+    if args.viewpoints:
+        warm_up()
+        return run_viewpoints(args)
 
     folder = Path(args.gtsplib)
     best_known = {r["name"]: (int(r["n"]), float(r["best_known"]))

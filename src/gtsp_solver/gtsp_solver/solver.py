@@ -78,6 +78,10 @@ class SolveResult:
     trace: tuple[tuple[float, float], ...] = field(default_factory=tuple)
 
 
+#: Above this many node pairs, coordinate clusters are ranked by centroid distance.
+_EXACT_PAIRS = 4.0e6
+
+
 @dataclass
 class _Model:
     """Arrays the numba kernels work on (start cluster reduced, open tours made closed)."""
@@ -157,6 +161,25 @@ def _check_reachable(instance: GtspInstance, clusters: list[np.ndarray],
                                   "another cluster at finite cost")
 
 
+def _centroid_distances(model: _Model) -> np.ndarray:
+    """m x m distances between cluster centroids (dummy nodes sit at distance 0 of all)."""
+    m = model.offsets.size - 1
+    n_real = model.X.shape[0]
+    cents = np.zeros((m, model.X.shape[1]))
+    real = np.ones(m, dtype=bool)
+    for c in range(m):
+        nodes = model.members[model.offsets[c]:model.offsets[c + 1]]
+        nodes = nodes[nodes < n_real]
+        if nodes.size == 0:
+            real[c] = False
+        else:
+            cents[c] = model.X[nodes].mean(axis=0)
+    dist = np.linalg.norm(cents[:, None] - cents[None], axis=2)
+    dist[~real, :] = 0.0
+    dist[:, ~real] = 0.0
+    return dist
+
+
 class _Memetic:
     """One memetic run over a prepared model."""
 
@@ -165,7 +188,11 @@ class _Memetic:
         self.config = config
         self.rng = np.random.default_rng(config.seed)
         self.m = model.offsets.size - 1
-        dist = cluster_distances(model.D, model.X, model.zin, model.members, model.offsets)
+        sizes = np.diff(model.offsets)
+        if model.D.shape[0] == 0 and float(sizes.sum()) ** 2 > _EXACT_PAIRS:
+            dist = _centroid_distances(model)
+        else:
+            dist = cluster_distances(model.D, model.X, model.zin, model.members, model.offsets)
         np.fill_diagonal(dist, -1.0)
         self.order = np.ascontiguousarray(np.argsort(dist, axis=1, kind="stable"))
         k = min(config.neighbors, self.m - 1)
@@ -263,12 +290,18 @@ def solve(instance: GtspInstance, config: SolverConfig | None = None) -> SolveRe
                            trace=((0.0, tour.cost),))
     deadline = t0 + cfg.time_limit_s
     target = -math.inf if cfg.target_cost is None else cfg.target_cost
+    t_ls = time.perf_counter()
     best_t = run.improve(run.random_tour())
     best_c = run.cost(best_t)
     trace = [(time.perf_counter() - t0, best_c)]
     generations = 0
     restarts = 0
-    n_elite = max(1, int(round(cfg.elite_fraction * cfg.population_size)))
+    pop_size = cfg.population_size
+    if cfg.max_generations is None:
+        # a population the time limit can afford: about 40 local searches per member
+        t_ls = max(trace[0][0] - (t_ls - t0), 1e-6)
+        pop_size = int(np.clip(cfg.time_limit_s / (40.0 * t_ls), 4, cfg.population_size))
+    n_elite = max(1, int(round(cfg.elite_fraction * pop_size)))
 
     def out_of_budget() -> bool:
         if cfg.max_generations is not None:
@@ -277,7 +310,7 @@ def solve(instance: GtspInstance, config: SolverConfig | None = None) -> SolveRe
 
     while not out_of_budget():
         pop = [best_t] if restarts == 0 or cfg.keep_best_on_restart else []
-        while len(pop) < cfg.population_size and not (
+        while len(pop) < pop_size and not (
                 cfg.max_generations is None and time.perf_counter() >= deadline):
             pop.append(run.improve(run.random_tour()))
         costs = np.array([run.cost(t) for t in pop])
@@ -288,7 +321,7 @@ def solve(instance: GtspInstance, config: SolverConfig | None = None) -> SolveRe
             new = [pop[i] for i in order[:n_elite]]
             new_costs = [float(costs[i]) for i in order[:n_elite]]
             tries = 0
-            while len(new) < cfg.population_size and tries < 4 * cfg.population_size:
+            while len(new) < pop_size and tries < 4 * pop_size:
                 tries += 1
                 if run.rng.random() < cfg.crossover_fraction:
                     a = run.select(costs)
