@@ -40,7 +40,7 @@ def test_grazing_returns_are_dropped(caster: MeshRaycaster) -> None:
     off_walls = np.min(np.column_stack([p[:, 0], 10 - p[:, 0], p[:, 1], 10 - p[:, 1]]), axis=1) > 0.05
     floor = p[(p[:, 2] < 1e-3) & off_walls]
     reach = np.max(np.linalg.norm(floor[:, :2] - CENTRE[0, :2], axis=1))
-    assert reach == pytest.approx(1.5 * np.tan(np.deg2rad(60.0)), abs=0.05)
+    assert reach == pytest.approx(1.5 * np.tan(np.deg2rad(60.0)), abs=0.08)  # one 0.5 deg ring
 
 
 def test_blind_cone_below_the_scanner_has_no_returns(caster: MeshRaycaster) -> None:

@@ -1,0 +1,94 @@
+"""Hole scoring on a synthetic truth: two round holes in a floor, loops placed by hand."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from uav_sim_bridge.scene.errors import SceneError
+from uav_sim_bridge.scene.scoring import load_loops, score_holes
+from uav_sim_bridge.scene.truth import Hole, Truth
+
+
+def _ring(centre: tuple[float, float], radius: float, count: int) -> np.ndarray:
+    t = np.linspace(0, 2 * np.pi, count, endpoint=False)
+    return np.column_stack([centre[0] + radius * np.cos(t), centre[1] + radius * np.sin(t), np.zeros(count)])
+
+
+def _disc(centre: tuple[float, float], radius: float, spacing: float) -> np.ndarray:
+    g = np.arange(-radius, radius + 1e-9, spacing)
+    xy = np.array(np.meshgrid(g, g)).reshape(2, -1).T
+    xy = xy[np.linalg.norm(xy, axis=1) < radius]
+    return np.column_stack([xy + centre, np.zeros(len(xy))])
+
+
+@pytest.fixture
+def truth() -> Truth:
+    """Hole 0: r = 0.5 m at (0, 0); hole 1: r = 0.3 m at (3, 0), unreachable; hole 2: tiny."""
+    specs = [((0.0, 0.0), 0.5, True), ((3.0, 0.0), 0.3, False), ((0.0, 3.0), 0.04, True)]
+    samples, sample_hole, boundary, boundary_hole, holes = [], [], [], [], []
+    for k, (c, r, reach) in enumerate(specs):
+        s = _disc(c, r, 0.02)
+        b = _ring(c, r + 0.02, max(int(2 * np.pi * r / 0.02), 8))
+        samples.append(s)
+        sample_hole.append(np.full(len(s), k))
+        boundary.append(b)
+        boundary_hole.append(np.full(len(b), k))
+        holes.append(Hole(k, float(np.pi * r * r), float(np.pi * r * r) if reach else 0.0, reach, len(s), len(b), (c[0], c[1], 0.0)))
+    pts = np.vstack(samples)
+    return Truth(
+        samples_m=pts, sample_normals=np.tile([0.0, 0.0, 1.0], (len(pts), 1)), sample_area_m2=np.full(len(pts), 4e-4),
+        sample_hole=np.concatenate(sample_hole), sample_reachable=np.ones(len(pts), bool),
+        boundary_m=np.vstack(boundary), boundary_hole=np.concatenate(boundary_hole), holes=tuple(holes), summary={},
+    )
+
+
+def test_one_right_loop_and_one_false_loop(truth: Truth) -> None:
+    loops = [_ring((0.0, 0.0), 0.52, 40), _ring((8.0, 8.0), 0.5, 40)]
+    s = score_holes(truth, loops, tolerance_m=0.05, min_area_m2=0.01)
+    assert s.eligible_holes == 2  # the tiny hole is below min_area_m2
+    assert (s.found_holes, s.correct_loops, s.loops) == (1, 1, 2)
+    assert s.recall == pytest.approx(0.5)
+    assert s.precision == pytest.approx(0.5)
+    assert s.f1 == pytest.approx(0.5)
+    assert s.boundary_precision == pytest.approx(0.5)
+    n0 = int(np.sum(truth.boundary_hole == 0))
+    n1 = int(np.sum(truth.boundary_hole == 1))
+    assert s.boundary_recall == pytest.approx(n0 / (n0 + n1))
+
+
+def test_a_loop_covering_a_third_of_the_boundary_does_not_find_the_hole(truth: Truth) -> None:
+    arc = _ring((0.0, 0.0), 0.52, 60)[:20]
+    s = score_holes(truth, [arc], tolerance_m=0.05)
+    assert s.found_holes == 0
+    assert s.matches[0].coverage == pytest.approx(1 / 3, abs=0.05)
+    assert s.correct_loops == 1  # its points do lie on a truth hole
+
+
+def test_reachable_only_drops_the_unreachable_hole(truth: Truth) -> None:
+    loops = [_ring((0.0, 0.0), 0.52, 40)]
+    s = score_holes(truth, loops, tolerance_m=0.05, reachable_only=True)
+    assert s.eligible_holes == 1 and s.recall == 1.0 and s.f1 == 1.0
+
+
+def test_no_loops_scores_zero(truth: Truth) -> None:
+    s = score_holes(truth, [], tolerance_m=0.05)
+    assert (s.recall, s.precision, s.f1, s.boundary_recall) == (0.0, 0.0, 0.0, 0.0)
+
+
+def test_holes_json_loops_load(tmp_path: Path) -> None:
+    doc = {"holes": [{"id": 0, "boundary": [[0, 0, 0], [1, 0, 0], [1, 1, 0]]}], "params": {}}
+    (tmp_path / "holes.json").write_text(json.dumps(doc))
+    loops = load_loops(tmp_path / "holes.json")
+    assert len(loops) == 1 and loops[0].shape == (3, 3)
+
+
+def test_bad_holes_json_is_a_clear_error(tmp_path: Path) -> None:
+    (tmp_path / "holes.json").write_text('{"loops": []}')
+    with pytest.raises(SceneError, match="boundary loops"):
+        load_loops(tmp_path / "holes.json")
+    with pytest.raises(SceneError, match="does not exist"):
+        load_loops(tmp_path / "missing.json")
