@@ -135,3 +135,12 @@ def test_d_max_beyond_the_sensor_range_is_an_error(default_room):
     short = SensorModel(max_range_m=2.0)
     with pytest.raises(PlannerError, match="sensor range"):
         plan_scan_areas([], default_room.points_m, short, PARAMS)
+
+
+def test_thesis_mode_keeps_the_samples_behind_a_pillar(room_factory, pillar_factory):
+    room = room_factory(extra_m=pillar_factory((8.6, 3.75), 0.25, 3.0))
+    thesis = PlannerConfig(ransac_iterations=200, obstacle_checks=False)
+    plan = plan_scan_areas(_holes(room), room.points_m, LIDAR, thesis)
+    (cluster,) = plan.clusters
+    assert sum(plan.rejected.values()) == 0
+    assert any(_xy_distance_to_segment(np.array([8.6, 3.75]), p, cluster.target_m) < 0.25 for p in cluster.positions_m)

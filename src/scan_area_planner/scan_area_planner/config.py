@@ -81,6 +81,8 @@ class PlannerConfig:
     A footprint rectangle none of whose samples the sensor can frame (e.g. a floor patch under
     a level LiDAR) or whose region is empty is halved along each side longer than
     ``2 * min_split_m``, at most ``max_split_depth`` times.
+    ``obstacle_checks=False`` reproduces the thesis, which assumed no obstacles: samples are
+    then filtered by the geofence only (no clearance, free-space, FOV or occlusion checks).
     ``free_space_seed_m`` is empty (take the largest free component) or a point inside the
     space the drone flies in (e.g. the spawn); viewpoints outside its component are dropped.
     """
@@ -107,6 +109,7 @@ class PlannerConfig:
     geofence_m: tuple[float, ...] = ()
     free_space_seed_m: tuple[float, ...] = ()
     share_viewpoints: bool = True
+    obstacle_checks: bool = True
 
     def __post_init__(self) -> None:
         for name in ("d_min_m", "d_max_m", "sample_spacing_m", "ransac_threshold_m",

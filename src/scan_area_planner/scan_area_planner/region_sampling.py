@@ -100,6 +100,9 @@ def filter_candidates(
     if len(config.geofence_m) == 6:
         fence = np.asarray(config.geofence_m)
         reject("geofence", ~np.all((samples_m >= fence[:3]) & (samples_m <= fence[3:]), axis=1))
+    if not config.obstacle_checks:
+        yaw, pitch = pointing(samples_m, rect.center_m, sensor)
+        return CandidateSet(samples_m[keep], yaw[keep], pitch[keep], len(samples_m), rejected)
     if keep.any():
         too_close = np.zeros(len(samples_m), dtype=bool)
         too_close[keep] = occupancy.clearance_m(samples_m[keep]) < config.clearance_m
@@ -153,6 +156,9 @@ def share_between(
     ok = np.zeros(len(positions_m), dtype=bool)
     yaw = np.zeros(len(positions_m))
     pitch = np.zeros(len(positions_m))
+    if not config.obstacle_checks:
+        yaw, pitch = pointing(positions_m, rect.center_m, sensor)
+        return inside, yaw, pitch
     if inside.any():
         fov, hidden, y, p = _visible_mask(
             positions_m[inside], rect, sensor, occupancy, slab_of(config, occupancy.voxel_m)
