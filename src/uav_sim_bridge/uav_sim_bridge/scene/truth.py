@@ -143,7 +143,7 @@ class Truth:
         """Write ``truth.npz`` and ``truth.json`` into ``directory`` (byte-reproducible)."""
         out = Path(directory)
         write_npz(out / "truth.npz", self.arrays())
-        (out / "truth.json").write_text(json.dumps(_rounded(self.to_json()), indent=1, sort_keys=True) + "\n")
+        (out / "truth.json").write_text(json.dumps(self.to_json(), indent=1, sort_keys=True) + "\n")
 
     @classmethod
     def load(cls, path: str | Path) -> Truth:
@@ -167,16 +167,6 @@ class Truth:
             )
         except (OSError, ValueError, KeyError, TypeError) as exc:
             raise SceneError(f"{file}: not a readable truth ({exc})") from None
-
-
-def _rounded(value: Any) -> Any:
-    if isinstance(value, float):
-        return round(value, 6)
-    if isinstance(value, dict):
-        return {k: _rounded(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_rounded(v) for v in value]
-    return value
 
 
 def write_npz(path: str | Path, arrays: dict[str, np.ndarray]) -> None:
