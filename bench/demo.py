@@ -15,7 +15,6 @@ import time
 from pathlib import Path
 
 from holefill.progress import Progress
-
 from uav_sim_bridge.evaluation.demo import DemoSettings, run_demo
 from uav_sim_bridge.evaluation.errors import EvaluationError
 

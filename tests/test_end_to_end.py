@@ -12,10 +12,8 @@ import sys
 from pathlib import Path
 
 import pytest
-
 from holefill.cloud_io import read_points
 from holefill.progress import Progress
-
 from uav_sim_bridge.evaluation.closed_loop import LoopConfig
 from uav_sim_bridge.evaluation.coverage import truth_coverage
 from uav_sim_bridge.evaluation.demo import DemoSettings, run_demo

@@ -7,9 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from holefill.cli import main
-
 from uav_sim_bridge.scene.truth import Hole, Truth
 
 from .conftest import hole_loop, hover_recording, write_recording

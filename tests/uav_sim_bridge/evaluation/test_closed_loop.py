@@ -6,9 +6,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from holefill.cloud_io import read_points, write_ply
-
 from uav_sim_bridge.evaluation.closed_loop import LoopConfig, PlanSummary, run_closed_loop
 from uav_sim_bridge.evaluation.coverage import TruthSamples
 from uav_sim_bridge.evaluation.merge import voxel_thin

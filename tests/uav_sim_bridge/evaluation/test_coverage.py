@@ -4,10 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from uav_sim_bridge.evaluation.coverage import CoverageConfig, TruthSamples, hole_coverage, truth_coverage
 
-from .conftest import HOLE_X, hole_loop
+from .conftest import hole_loop
 
 
 def test_open_hole_has_its_area_and_little_cover(wall) -> None:

@@ -5,9 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-
 from holefill.cloud_io import write_ply
-
 from uav_sim_bridge.evaluation.dds_driver import DdsGraphDriver, _loaded, flight_finished
 from uav_sim_bridge.evaluation.process_graph import NodeSpec, ProcessGraph, default_params_file
 

@@ -5,9 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-
 from holefill.cli import main
-
 from uav_sim_bridge.evaluation.launcher import GRAPH, GraphSettings, graph_nodes
 
 

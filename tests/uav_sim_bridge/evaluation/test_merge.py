@@ -5,7 +5,6 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-
 from uav_sim_bridge.evaluation.merge import MergeConfig, merge_with_cloud, scans_to_map, voxel_thin
 from uav_sim_bridge.evaluation.recording import read_recording
 

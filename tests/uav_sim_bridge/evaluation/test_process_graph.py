@@ -2,16 +2,15 @@
 
 from __future__ import annotations
 
+import time
 from pathlib import Path
 
 import numpy as np
 import pytest
-from sensor_msgs.msg import PointCloud2
-
 from holefill.cloud_io import write_ply
 from holefill.pointcloud2 import pointcloud2_to_arrays
 from holefill.qos import LATCHED_QOS
-
+from sensor_msgs.msg import PointCloud2
 from uav_sim_bridge.evaluation.errors import GraphError
 from uav_sim_bridge.evaluation.process_graph import NodeSpec, ProcessGraph, default_params_file
 
@@ -34,11 +33,8 @@ def test_dead_node_is_reported_with_its_log(tmp_path: Path) -> None:
     spec = NodeSpec("version", "holefill", args=("--version",), ros=False)
     graph = ProcessGraph([spec], domain_id=1, log_dir=tmp_path)
     with graph:
-        for _ in range(100):
-            if not graph.alive("version"):
-                break
-            import time
-
+        deadline = time.monotonic() + 60.0
+        while graph.alive("version") and time.monotonic() < deadline:
             time.sleep(0.05)
         with pytest.raises(GraphError, match="node version exited with code 0"):
             graph.check()

@@ -2,12 +2,10 @@
 
 from __future__ import annotations
 
-import shutil
 from pathlib import Path
 
 import numpy as np
 import pytest
-
 from uav_sim_bridge.evaluation.errors import RecordingError
 from uav_sim_bridge.evaluation.recording import PoseTrack, read_recording
 

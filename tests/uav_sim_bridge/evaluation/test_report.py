@@ -6,7 +6,6 @@ import json
 from pathlib import Path
 
 import numpy as np
-
 from uav_sim_bridge.evaluation.report import SceneLayers, write_html, write_json, write_png
 
 

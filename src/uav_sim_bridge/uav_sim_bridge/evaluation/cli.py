@@ -12,7 +12,12 @@ from holefill.progress import Progress
 
 from uav_sim_bridge.evaluation.evaluator import Evaluation, EvaluationConfig, evaluate_recording
 from uav_sim_bridge.evaluation.holes_io import detect_loops, read_holes_json
-from uav_sim_bridge.evaluation.recording import GROUND_TRUTH_TOPIC, LIDAR_TOPIC, ODOMETRY_TOPIC, read_recording
+from uav_sim_bridge.evaluation.recording import (
+    GROUND_TRUTH_TOPIC,
+    LIDAR_TOPIC,
+    ODOMETRY_TOPIC,
+    read_recording,
+)
 from uav_sim_bridge.evaluation.report import write_html, write_json, write_png
 from uav_sim_bridge.evaluation.truth_io import load_truth
 

@@ -16,10 +16,10 @@ from typing import Any, Protocol
 
 import numpy as np
 import numpy.typing as npt
-
 from holefill.cloud_io import write_ply
 
 from uav_sim_bridge.evaluation.coverage import TruthCoverage, TruthSamples, truth_coverage
+from uav_sim_bridge.evaluation.errors import EvaluationError
 from uav_sim_bridge.evaluation.evaluator import DetectedLoop, Evaluation, EvaluationConfig, evaluate_recording
 from uav_sim_bridge.evaluation.recording import read_recording
 from uav_sim_bridge.evaluation.report import SceneLayers
@@ -127,6 +127,11 @@ class LoopResult:
     final_cloud: Path
     stop_reason: str
 
+    @property
+    def failed(self) -> bool:
+        """Whether a round ended on a failure of the graph or the recording."""
+        return " failed: " in self.stop_reason
+
     def to_dict(self) -> dict[str, Any]:
         """``report.json``: rounds, and the truth part when a truth file was given."""
         flown = [r for r in self.rounds if r.evaluation is not None]
@@ -137,7 +142,7 @@ class LoopResult:
             "total": {
                 "flight_m": float(sum(r.to_dict()["flight_m"] for r in flown)),
                 "scans": int(sum(r.to_dict()["scans"] for r in flown)),
-                "scan_points_thinned": int(len(self.scans_m)),
+                "scan_points_thinned": len(self.scans_m),
             },
         }
         if self.rounds and self.rounds[-1].evaluation is None:
@@ -198,30 +203,38 @@ def run_closed_loop(
     stop = f"{config.max_rounds} rounds flown"
     for index in range(1, config.max_rounds + 1):
         timings: dict[str, float] = {}
-        began = time.perf_counter()
-        driver.publish_cloud(current_cloud_path)
-        loops = driver.wait_holes(config.detect_timeout_s)
-        timings["detect_s"] = time.perf_counter() - began
-        note(f"round {index}: {len(loops)} holes detected")
-        if not loops:
-            stop = "no hole left to fill"
-            rounds.append(RoundResult(index, 0, None, None, truth_now, stop, timings))
-            break
-        began = time.perf_counter()
-        plan = driver.wait_plan(config.plan_timeout_s)
-        timings["plan_s"] = time.perf_counter() - began
-        note(f"round {index}: {plan.clusters} clusters, {plan.viewpoints} viewpoints, {len(plan.waypoints_m)} waypoints")
-        if plan.clusters == 0 or len(plan.waypoints_m) == 0:
-            stop = "no feasible viewpoint for the open holes"
+        loops: list[DetectedLoop] = []
+        plan: PlanSummary | None = None
+        try:
+            began = time.perf_counter()
+            driver.publish_cloud(current_cloud_path)
+            loops = driver.wait_holes(config.detect_timeout_s)
+            timings["detect_s"] = time.perf_counter() - began
+            note(f"round {index}: {len(loops)} holes detected")
+            if not loops:
+                stop = "no hole left to fill"
+                rounds.append(RoundResult(index, 0, None, None, truth_now, stop, timings))
+                break
+            began = time.perf_counter()
+            plan = driver.wait_plan(config.plan_timeout_s)
+            timings["plan_s"] = time.perf_counter() - began
+            note(f"round {index}: {plan.clusters} clusters, {plan.viewpoints} viewpoints, {len(plan.waypoints_m)} waypoints")
+            if plan.clusters == 0 or len(plan.waypoints_m) == 0:
+                stop = "no feasible viewpoint for the open holes"
+                rounds.append(RoundResult(index, len(loops), plan, None, truth_now, stop, timings))
+                break
+            round_dir = out_dir / f"round_{index}"
+            round_dir.mkdir(parents=True, exist_ok=True)
+            began = time.perf_counter()
+            record = driver.fly(round_dir / "flight.mcap", config.flight_timeout_s)
+            timings["flight_s"] = time.perf_counter() - began
+            began = time.perf_counter()
+            recording = read_recording(record)
+        except EvaluationError as exc:
+            stop = f"round {index} failed: {exc}"
+            note(stop)
             rounds.append(RoundResult(index, len(loops), plan, None, truth_now, stop, timings))
             break
-        round_dir = out_dir / f"round_{index}"
-        round_dir.mkdir(parents=True, exist_ok=True)
-        began = time.perf_counter()
-        record = driver.fly(round_dir / "flight.mcap", config.flight_timeout_s)
-        timings["flight_s"] = time.perf_counter() - began
-        began = time.perf_counter()
-        recording = read_recording(record)
         evaluation = evaluate_recording(recording, current_m, loops, config.evaluation)
         scans_m = np.concatenate([scans_m, evaluation.scans_thin_m])
         if truth is not None:

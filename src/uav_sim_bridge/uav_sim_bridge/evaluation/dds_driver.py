@@ -76,14 +76,13 @@ class DdsGraphDriver:
 
     def __enter__(self) -> DdsGraphDriver:
         import rclpy
+        from holefill.qos import LATCHED_QOS
         from nav_msgs.msg import Path as PathMsg
         from rclpy.context import Context
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.qos import QoSProfile, ReliabilityPolicy
         from sensor_msgs.msg import PointCloud2
         from std_msgs.msg import String
-
-        from holefill.qos import LATCHED_QOS
 
         self._context = Context()
         rclpy.init(context=self._context, domain_id=self.graph.domain_id)
@@ -190,7 +189,7 @@ class DdsGraphDriver:
 
         msg = self._wait_new("scan_areas/clusters", self._marks.get("scan_areas/clusters", 0), timeout_s)
         points, fields = pointcloud2_to_arrays(msg)
-        clusters = int(len(np.unique(fields["cluster_id"]))) if len(points) else 0
+        clusters = len(np.unique(fields["cluster_id"])) if len(points) else 0
         if clusters == 0:
             return PlanSummary(0, 0, np.zeros((0, 3)))
 

@@ -133,6 +133,7 @@ def _report(result: LoopResult, info: dict[str, Any], truth: Any, seconds: float
         "truth_holes": truth_holes, "reachable_truth_holes": reachable,
     }
     report["seconds"] = seconds
+    report["failed"] = result.failed
     return report
 
 
@@ -178,4 +179,4 @@ class DemoCommand:
         for line in _summary(report):
             print(line)
         print(f"stopped: {report['stop_reason']}; report in {args.out}/ (report.json, overview.png, view.html)")
-        return 0
+        return 1 if report["failed"] else 0

@@ -17,7 +17,14 @@ from uav_sim_bridge.evaluation.coverage import (
     hole_coverage,
     truth_coverage,
 )
-from uav_sim_bridge.evaluation.merge import MappedScans, MergeConfig, MergedCloud, merge_with_cloud, scans_to_map, voxel_thin
+from uav_sim_bridge.evaluation.merge import (
+    MappedScans,
+    MergeConfig,
+    MergedCloud,
+    merge_with_cloud,
+    scans_to_map,
+    voxel_thin,
+)
 from uav_sim_bridge.evaluation.recording import Recording
 from uav_sim_bridge.evaluation.report import SceneLayers
 

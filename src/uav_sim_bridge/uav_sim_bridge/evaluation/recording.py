@@ -275,7 +275,7 @@ def read_recording(
         if topic not in wanted:
             continue
         try:
-            msg = typestore.deserialize_cdr(raw, msgtype)
+            msg: Any = typestore.deserialize_cdr(raw, msgtype)
         except (SerdeError, KeyError, ValueError, IndexError) as exc:
             bad_messages += 1
             if bad_messages == 1:

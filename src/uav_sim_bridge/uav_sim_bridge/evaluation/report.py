@@ -70,7 +70,7 @@ def write_png(path: str | Path, layers: SceneLayers, *, cloud_limit: int = 120_0
     cloud = _subsample(layers.cloud_m, cloud_limit)
     added = _subsample(layers.added_m, cloud_limit // 2, seed=1)
     fig, axes = plt.subplots(1, 2, figsize=(16, 7.5), gridspec_kw={"width_ratios": [1.4, 1.0]})
-    for ax, (a, b, names) in zip(axes, ((0, 1, ("x [m]", "y [m]")), (0, 2, ("x [m]", "z [m]")))):
+    for ax, (a, b, names) in zip(axes, ((0, 1, ("x [m]", "y [m]")), (0, 2, ("x [m]", "z [m]"))), strict=True):
         if len(cloud):
             ax.scatter(cloud[:, a], cloud[:, b], s=0.05, c="0.65", linewidths=0, rasterized=True)
         if len(added):

@@ -3,33 +3,37 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from uav_sim_bridge.evaluation.coverage import TruthSamples
 from uav_sim_bridge.evaluation.errors import EvaluationError
 
+if TYPE_CHECKING:
+    from uav_sim_bridge.scene.truth import Truth
+
 __all__ = ["load_truth", "truth_samples"]
 
 
-def truth_samples(truth: object) -> TruthSamples:
+def truth_samples(truth: Truth) -> TruthSamples:
     """The unseen samples (hole id >= 0) of a :class:`uav_sim_bridge.scene.truth.Truth`."""
-    hole = np.asarray(truth.sample_hole, dtype=np.int64)  # type: ignore[attr-defined]
+    hole = np.asarray(truth.sample_hole, dtype=np.int64)
     unseen = hole >= 0
     return TruthSamples(
-        points_m=np.asarray(truth.samples_m, dtype=np.float64)[unseen],  # type: ignore[attr-defined]
+        points_m=np.asarray(truth.samples_m, dtype=np.float64)[unseen],
         hole_id=hole[unseen],
-        area_m2=np.asarray(truth.sample_area_m2, dtype=np.float64)[unseen],  # type: ignore[attr-defined]
-        reachable=np.asarray(truth.sample_reachable, dtype=bool)[unseen],  # type: ignore[attr-defined]
+        area_m2=np.asarray(truth.sample_area_m2, dtype=np.float64)[unseen],
+        reachable=np.asarray(truth.sample_reachable, dtype=np.bool_)[unseen],
     )
 
 
 def load_truth(path: str | Path) -> TruthSamples:
     """Truth samples from ``truth.npz`` + ``truth.json`` (or the scene folder holding them)."""
     from uav_sim_bridge.scene.errors import SceneError
-    from uav_sim_bridge.scene.truth import Truth
+    from uav_sim_bridge.scene.truth import Truth as SceneTruth
 
     try:
-        return truth_samples(Truth.load(path))
+        return truth_samples(SceneTruth.load(path))
     except SceneError as exc:
         raise EvaluationError(str(exc)) from None
