@@ -186,10 +186,11 @@ class Commander:
         forced = math.isfinite(p[1]) and round(p[1]) == _ARM_FORCE_MAGIC
         return self._result(self.arm(forced) if action == 1 else self.disarm(forced))
 
-    def arm(self, forced: bool = False) -> bool:
-        """Arm if the pre-arm checks pass (landed, not crashed, an armable mode)."""
-        if self.armed:
-            return True
+    def armable(self) -> bool:
+        """Whether the pre-arm checks pass now (what SYS_STATUS reports as PREARM_CHECK)."""
+        return self.armed or self._arming_refusal(False) is None
+
+    def _arming_refusal(self, forced: bool) -> str | None:
         reason = None
         if self.crashed:
             reason = "Arming denied: vehicle crashed"
@@ -201,6 +202,13 @@ class Commander:
             reason = "Arming denied: no offboard setpoints"
         elif self.mode is FlightMode.AUTO_MISSION and not self.missions.get():
             reason = "Arming denied: no valid mission"
+        return reason
+
+    def arm(self, forced: bool = False) -> bool:
+        """Arm if the pre-arm checks pass (landed, not crashed, an armable mode)."""
+        if self.armed:
+            return True
+        reason = self._arming_refusal(forced)
         if reason is not None:
             self.notify(mavlink.MAV_SEVERITY_CRITICAL, reason)
             return False

@@ -277,7 +277,7 @@ class Sitl:
         self._lock = threading.Lock()
         self._rates = {name: rate for name, rate in DEFAULT_RATES_HZ.items()}
         self._next_due = {name: 0.0 for name in self._rates}
-        self._ground_down_m = self._ground_below(config.spawn_map_m)
+        self._ground_down_m = self._ground_below(config.spawn_map_m, lift_m=0.5)
         if math.isfinite(self._ground_down_m):
             self.vehicle.place((0.0, 0.0, self._ground_down_m))  # at rest on the floor under the spawn
         self._sphere = _sphere_directions()
@@ -305,7 +305,7 @@ class Sitl:
         self._thread.start()
         _LOG.info("SITL started: spawn %s (map ENU), home %.6f %.6f %.1f m, speed factor %g, %s",
                   cfg.spawn_map_m, cfg.home_lat_deg, cfg.home_lon_deg, cfg.home_alt_m, cfg.speed_factor,
-                  "mesh " + str(cfg.mesh_path) if self.mesh is not None else "open space")
+                  f"scene mesh {cfg.mesh_path or ''}" if self.mesh is not None else "open space")
 
     def stop(self) -> None:
         """Ask the loop to end (safe from signal handlers and other threads)."""
@@ -402,9 +402,14 @@ class Sitl:
                 break
 
     # -- world -----------------------------------------------------------------------------
-    def _ground_below(self, point_map: tuple[float, float, float] | npt.NDArray[np.float64]) -> float:
-        """NED down the body origin has when resting on the floor under a map point (inf: none)."""
-        origin = np.asarray(point_map, dtype=np.float64) + (0.0, 0.0, 0.05)
+    def _ground_below(self, point_map: tuple[float, float, float] | npt.NDArray[np.float64],
+                      lift_m: float = 0.05) -> float:
+        """NED down the body origin has when resting on the floor under a map point (inf: none).
+
+        The floor is looked for from ``lift_m`` above the point, so a point a little below the
+        floor surface (a spawn on a floor with some thickness) still finds it.
+        """
+        origin = np.asarray(point_map, dtype=np.float64) + (0.0, 0.0, lift_m)
         hits = self.world.cast(origin.reshape(1, 3), np.array([[0.0, 0.0, -1.0]]), 100.0)
         if not np.isfinite(hits.distance_m[0]):
             return math.inf
@@ -677,7 +682,11 @@ class Sitl:
             voltage_mv = round(4 * (3.5 + 0.7 * remaining) * 1000)
             current_ca = round(100 * (2.0 + 20.0 * est.thrust_fraction)) if cmd.armed else 50
             if name == "SYS_STATUS":
-                return mavlink.MAVLink_sys_status_message(_SENSORS, _SENSORS, _SENSORS, 200, voltage_mv, current_ca,
+                # PX4 reports its pre-arm checks as the PREARM_CHECK sensor bit
+                prearm = mavlink.MAV_SYS_STATUS_PREARM_CHECK
+                health = _SENSORS | (prearm if self.commander.armable() else 0)
+                return mavlink.MAVLink_sys_status_message(_SENSORS | prearm, _SENSORS | prearm, health, 200,
+                                                          voltage_mv, current_ca,
                                                           round(100 * remaining), 0, 0, 0, 0, 0, 0)
             cells = [voltage_mv // 4] * 4 + [65535] * 6
             return mavlink.MAVLink_battery_status_message(

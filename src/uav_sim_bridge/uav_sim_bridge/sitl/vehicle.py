@@ -153,7 +153,7 @@ class Vehicle:
 
     def place(self, position_ned_m: tuple[float, float, float]) -> None:
         """Put the body at rest at a position (spawn)."""
-        self.p = list(position_ned_m)
+        self.p = [float(c) for c in position_ned_m]
         self.v = [0.0, 0.0, 0.0]
         self.a = [0.0, 0.0, 0.0]
         self.w = [0.0, 0.0, 0.0]
