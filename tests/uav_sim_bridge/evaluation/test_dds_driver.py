@@ -5,9 +5,14 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+from geometry_msgs.msg import PoseStamped
 from holefill.cloud_io import write_ply
+from holefill.qos import LATCHED_QOS
+from holefill.stamps import to_time_msg
+from nav_msgs.msg import Path as PathMsg
 from uav_sim_bridge.evaluation.dds_driver import DdsGraphDriver, _loaded, flight_finished
 from uav_sim_bridge.evaluation.process_graph import NodeSpec, ProcessGraph, default_params_file
+from uav_sim_bridge.evaluation.recording import read_recording
 
 from .conftest import in_hole, wall_grid
 
@@ -37,3 +42,44 @@ def test_republished_cloud_gives_new_holes(tmp_path: Path, ros_domain: int) -> N
     centroids = [loop.mean(axis=0) for _, loop in first]
     assert any(np.linalg.norm(c - [0.0, 2.0, 1.5]) < 0.3 for c in centroids)
     assert not any(np.linalg.norm(loop.mean(axis=0) - [0.0, 2.0, 1.5]) < 0.3 for _, loop in second)
+
+
+def _straight_path(start_m: tuple[float, float, float], end_m: tuple[float, float, float], duration_s: float) -> PathMsg:
+    msg = PathMsg()
+    msg.header.frame_id = "map"
+    steps = int(duration_s * 10) + 1
+    for k in range(steps):
+        a = k / (steps - 1)
+        pose = PoseStamped()
+        pose.header.frame_id = "map"
+        pose.header.stamp = to_time_msg(int(k * 1e8))
+        s = 0.5 - 0.5 * np.cos(np.pi * a)
+        pose.pose.position.x, pose.pose.position.y, pose.pose.position.z = (
+            float(start_m[i] + s * (end_m[i] - start_m[i])) for i in range(3)
+        )
+        pose.pose.orientation.w = 1.0
+        msg.poses.append(pose)
+    return msg
+
+
+def test_flight_is_recorded_until_the_bridge_lands(tmp_path: Path, ros_domain: int, ros_probe) -> None:
+    nodes = [
+        NodeSpec("uav_sitl", "uav_sitl", args=("--speed-factor", "4", "--lidar-columns", "512")),
+        NodeSpec("mavlink_bridge", "mavlink_bridge_node", {"connection": "udpin:0.0.0.0:14540"}),
+    ]
+
+    def recorder(path: Path) -> NodeSpec:
+        return NodeSpec("scan_recorder", "scan_recorder_node", {"output": str(path)})
+
+    with (
+        ProcessGraph(nodes, domain_id=ros_domain, log_dir=tmp_path / "logs", params_file=default_params_file()) as graph,
+        DdsGraphDriver(graph, recorder) as driver,
+    ):
+        ros_probe.publish("uav/trajectory", PathMsg, _straight_path((0.0, 0.0, 1.0), (2.0, 0.0, 1.0), 6.0), LATCHED_QOS)
+        record = driver.fly(tmp_path / "flight.mcap", 120.0)
+    rec = read_recording(record)
+    assert len(rec.scans) > 5
+    assert rec.poses is not None and rec.poses.topic == "uav/ground_truth/odometry"
+    assert rec.poses.positions_m[:, 0].max() > 1.8
+    assert 1.8 < rec.poses.length_m < 8.0
+    assert rec.issues == ()
