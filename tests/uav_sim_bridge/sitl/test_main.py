@@ -64,10 +64,16 @@ def test_lidar_and_ground_truth_topics_share_the_sim_clock(ros_domain, ros_probe
             "--lidar-range-m", "5"]
     with NodeProcess("uav_sitl", domain_id=ros_domain, args=args) as proc:
         odometry = ros_probe.collector("uav/ground_truth/odometry", Odometry, STREAM_QOS)
-        cloud = ros_probe.wait_for("uav/lidar/points", PointCloud2, STREAM_QOS, 30.0)
+        clouds = ros_probe.collector("uav/lidar/points", PointCloud2, STREAM_QOS)
+
+        def paired():
+            stamps = {from_time_msg(o.header.stamp) for o in odometry}
+            return [c for c in clouds if from_time_msg(c.header.stamp) in stamps]
+
+        # discovery matches topics one by one: look for a scan whose odometry was also received
+        assert ros_probe.spin_until(lambda: bool(paired()), 30.0), proc.output()
+        cloud = paired()[0]
         stamp = from_time_msg(cloud.header.stamp)
-        assert ros_probe.spin_until(lambda: any(from_time_msg(o.header.stamp) == stamp for o in odometry), 10.0), \
-            proc.output()
         pose = next(o for o in odometry if from_time_msg(o.header.stamp) == stamp).pose.pose
         assert cloud.header.frame_id == "lidar"
         points, fields = pointcloud2_to_arrays(cloud)
