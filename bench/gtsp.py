@@ -16,7 +16,6 @@ import time
 from pathlib import Path
 
 import numpy as np
-
 from gtsp_solver.instance import GtspInstance
 from gtsp_solver.solver import SolverConfig, solve, warm_up
 from gtsp_solver.tsplib import read_gtsp

@@ -6,7 +6,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from gtsp_solver.instance import GtspInstance
 
 GTSPLIB = Path(__file__).resolve().parents[2].parent / "shared" / "gtsplib"

@@ -6,7 +6,6 @@ import json
 from pathlib import Path
 
 import pytest
-
 from holefill.cli import main
 
 from .test_viewpoints import line_areas

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from gtsp_solver.errors import GtspError, InfeasibleError
 from gtsp_solver.instance import GtspInstance
 

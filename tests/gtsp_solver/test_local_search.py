@@ -5,9 +5,9 @@ from __future__ import annotations
 import itertools
 
 import numpy as np
+from gtsp_solver.solver import SolverConfig, _Memetic, _prepare
 
 from gtsp_solver import local_search as ls
-from gtsp_solver.solver import SolverConfig, _Memetic, _prepare
 
 from .conftest import random_instance
 

@@ -5,13 +5,12 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from nav_msgs.msg import Path
-from sensor_msgs.msg import PointCloud2
-from std_msgs.msg import Float64MultiArray
-
 from holefill.pointcloud2 import to_pointcloud2
 from holefill.qos import LATCHED_QOS
 from holefill.testing import NodeProcess, RosProbe
+from nav_msgs.msg import Path
+from sensor_msgs.msg import PointCloud2
+from std_msgs.msg import Float64MultiArray
 
 
 def clusters_cloud(n_clusters: int) -> PointCloud2:

@@ -9,7 +9,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from gtsp_solver.errors import InfeasibleError
 from gtsp_solver.instance import GtspInstance
 from gtsp_solver.solver import SolverConfig, solve

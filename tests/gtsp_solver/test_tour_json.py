@@ -6,7 +6,6 @@ import json
 from pathlib import Path
 
 import pytest
-
 from gtsp_solver.errors import GtspError
 from gtsp_solver.tour_json import read_tour_json, write_tour_json
 from gtsp_solver.viewpoints import ViewpointTour, Waypoint
@@ -25,5 +24,5 @@ def test_round_trip(tmp_path: Path) -> None:
 
 def test_malformed_file_is_an_error(tmp_path: Path) -> None:
     (tmp_path / "t.json").write_text('{"waypoints": [{"cluster_id": 1}]}')
-    with pytest.raises(GtspError, match="tour.json"):
+    with pytest.raises(GtspError, match=r"tour\.json"):
         read_tour_json(tmp_path / "t.json")

@@ -7,7 +7,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from gtsp_solver.errors import TsplibFormatError
 from gtsp_solver.instance import GtspInstance
 from gtsp_solver.tsplib import EXPLICIT_FORMATS, coords_to_matrix, read_gtsp, write_gtsp
@@ -133,5 +132,5 @@ def test_unterminated_set_is_a_format_error(tmp_path: Path) -> None:
 
 
 def test_missing_file_names_the_file(tmp_path: Path) -> None:
-    with pytest.raises(TsplibFormatError, match="missing.gtsp"):
+    with pytest.raises(TsplibFormatError, match=r"missing\.gtsp"):
         read_gtsp(tmp_path / "missing.gtsp")

@@ -7,7 +7,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from gtsp_solver.errors import GtspError
 from gtsp_solver.solver import SolverConfig
 from gtsp_solver.viewpoints import load_areas, plan_tour, viewpoint_instance

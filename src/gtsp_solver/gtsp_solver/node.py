@@ -15,15 +15,15 @@ from dataclasses import dataclass
 
 import numpy as np
 from geometry_msgs.msg import PoseStamped
+from holefill.node import guarded_callback, run_node
+from holefill.params import declare_config
+from holefill.pointcloud2 import pointcloud2_to_arrays
+from holefill.qos import LATCHED_QOS
 from nav_msgs.msg import Path
 from rclpy.node import Node
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Float64MultiArray
 
-from holefill.node import guarded_callback, run_node
-from holefill.params import declare_config
-from holefill.pointcloud2 import pointcloud2_to_arrays
-from holefill.qos import LATCHED_QOS
 from gtsp_solver.errors import GtspError
 from gtsp_solver.solver import SolverConfig
 from gtsp_solver.viewpoints import ViewpointSet, ViewpointTour, plan_tour
@@ -102,7 +102,7 @@ class GtspSolverNode(Node):
     def on_matrix(self, msg: Float64MultiArray) -> None:
         """New flight-cost matrix: kept, and used as soon as its size matches the clusters."""
         data = np.asarray(msg.data, dtype=np.float64)
-        side = int(round(math.sqrt(data.size)))
+        side = round(math.sqrt(data.size))
         if side * side != data.size:
             raise GtspError(f"cost matrix has {data.size} values, not a square")
         self.matrix = data.reshape(side, side)

@@ -301,7 +301,7 @@ def solve(instance: GtspInstance, config: SolverConfig | None = None) -> SolveRe
         # a population the time limit can afford: about 40 local searches per member
         t_ls = max(trace[0][0] - (t_ls - t0), 1e-6)
         pop_size = int(np.clip(cfg.time_limit_s / (40.0 * t_ls), 4, cfg.population_size))
-    n_elite = max(1, int(round(cfg.elite_fraction * pop_size)))
+    n_elite = max(1, round(cfg.elite_fraction * pop_size))
 
     def out_of_budget() -> bool:
         if cfg.max_generations is not None:

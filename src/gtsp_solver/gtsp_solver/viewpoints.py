@@ -14,7 +14,7 @@ import numpy as np
 
 from gtsp_solver.errors import GtspError
 from gtsp_solver.instance import GtspInstance
-from gtsp_solver.solver import SolveResult, SolverConfig, solve
+from gtsp_solver.solver import SolverConfig, SolveResult, solve
 
 __all__ = [
     "ViewpointSet",
@@ -158,7 +158,7 @@ def plan_tour(views: ViewpointSet, config: SolverConfig, *,
               start_m: tuple[float, float, float] | None = None,
               cost_matrix: np.ndarray | None = None, closed: bool = True) -> ViewpointTour:
     """Choose one viewpoint per cluster and their order: the shortest flight from ``start_m``."""
-    instance, cluster_ids = viewpoint_instance(views, start_m=start_m, cost_matrix=cost_matrix,
+    instance, _ = viewpoint_instance(views, start_m=start_m, cost_matrix=cost_matrix,
                                                closed=closed)
     result = solve(instance, config)
     n = len(views.cluster_ids)
