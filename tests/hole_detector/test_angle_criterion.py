@@ -23,7 +23,9 @@ def fan(angles_deg: list[float], radius_m: float = 0.1, lift_m: float = 0.0) -> 
 
 def gap_of(points: np.ndarray, normal: np.ndarray) -> tuple[float, int, int]:
     row = np.arange(1, len(points), dtype=np.int32)
-    return angular_gap(points, 0, row, float(normal[0]), float(normal[1]), float(normal[2]))
+    return angular_gap(
+        points, 0, row, float(normal[0]), float(normal[1]), float(normal[2]), np.empty(len(row)), np.empty(len(row), np.int64)
+    )
 
 
 def test_interior_point_of_a_full_ring_has_probability_zero() -> None:
@@ -53,7 +55,7 @@ def test_one_missing_neighbour_gives_the_equation_value() -> None:
 
 def test_fewer_than_two_directions_give_a_full_turn_and_no_pair() -> None:
     points = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 0.1]])
-    gap, a, b = angular_gap(points, 0, np.array([1], dtype=np.int32), 0.0, 0.0, 1.0)
+    gap, a, b = angular_gap(points, 0, np.array([1], dtype=np.int32), 0.0, 0.0, 1.0, np.empty(1), np.empty(1, np.int64))
     assert (gap, a, b) == (2 * math.pi, -1, -1)
 
 

@@ -31,17 +31,23 @@ def tangent_basis(nx: float, ny: float, nz: float) -> tuple[float, float, float,
 
 @nb.njit(cache=True)
 def angular_gap(
-    points: np.ndarray, i: int, row: np.ndarray, nx: float, ny: float, nz: float
+    points: np.ndarray,
+    i: int,
+    row: np.ndarray,
+    nx: float,
+    ny: float,
+    nz: float,
+    ang: np.ndarray,
+    who: np.ndarray,
 ) -> tuple[float, int, int]:
     """Largest angle between consecutive neighbours of point i projected on its tangent plane.
 
     Returns the gap in radians and the two neighbours (point indices) bounding it; neighbours
     projecting onto p itself carry no direction and are skipped. Fewer than two directions give
-    a gap of 2 pi and no bounding pair (-1, -1).
+    a gap of 2 pi and no bounding pair (-1, -1). ``ang`` and ``who`` are scratch buffers
+    (float64 and int64) at least as long as ``row``.
     """
     m = row.shape[0]
-    ang = np.empty(m)
-    who = np.empty(m, dtype=np.int64)
     ux, uy, uz, vx, vy, vz = tangent_basis(nx, ny, nz)
     px = points[i, 0]
     py = points[i, 1]

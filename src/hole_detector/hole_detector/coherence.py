@@ -60,15 +60,24 @@ def _pairs_kernel(
     points: np.ndarray, indptr: np.ndarray, indices: np.ndarray, normals: np.ndarray, which: np.ndarray, limit: int
 ) -> np.ndarray:
     out = np.empty((which.shape[0], 2), dtype=np.int64)
-    for t in nb.prange(which.shape[0]):
-        i = which[t]
-        lo = indptr[i]
-        hi = indptr[i + 1]
-        if limit > 0 and hi - lo > limit:
-            hi = lo + limit
-        _, a, b = angular_gap(points, i, indices[lo:hi], normals[i, 0], normals[i, 1], normals[i, 2])
-        out[t, 0] = a
-        out[t, 1] = b
+    widest = 1
+    for t in range(which.shape[0]):
+        widest = max(widest, indptr[which[t] + 1] - indptr[which[t]])
+    chunk = 1024
+    for c in nb.prange((which.shape[0] + chunk - 1) // chunk):
+        ang_buf = np.empty(widest)
+        who_buf = np.empty(widest, dtype=np.int64)
+        for t in range(c * chunk, min(which.shape[0], (c + 1) * chunk)):
+            i = which[t]
+            lo = indptr[i]
+            hi = indptr[i + 1]
+            if limit > 0 and hi - lo > limit:
+                hi = lo + limit
+            _, a, b = angular_gap(
+                points, i, indices[lo:hi], normals[i, 0], normals[i, 1], normals[i, 2], ang_buf, who_buf
+            )
+            out[t, 0] = a
+            out[t, 1] = b
     return out
 
 

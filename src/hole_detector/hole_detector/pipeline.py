@@ -19,7 +19,7 @@ from hole_detector.coherence import coherent_boundary
 from hole_detector.config import DetectorConfig, ResolvedScale
 from hole_detector.errors import DetectorError
 from hole_detector.local_geometry import LocalGeometry, compute_local_geometry
-from hole_detector.neighbourhood import build_neighbourhood
+from hole_detector.neighbourhood import build_neighbourhood, knn_query
 from hole_detector.spanning_graph import minimum_spanning_graph
 
 __all__ = ["Hole", "HoleSet", "StageReporter", "detect_holes"]
@@ -94,25 +94,20 @@ def detect_holes(
             warnings.append(f"dropped {n_input - finite.size} non-finite points")
         origin = cloud[finite].mean(axis=0) if finite.size else np.zeros(3)
         centred = cloud[finite] - origin
-        tree = cKDTree(centred) if finite.size else None
-        unique_pos, rep_of = _deduplicate(centred, tree, cfg.duplicate_tolerance_m)
+    with stage("neighbourhood"):
+        xyz, tree, knn, unique_pos, rep_of = _distinct_points(centred, cfg.k_neighbours, cfg.duplicate_tolerance_m)
         if unique_pos.size < finite.size:
             warnings.append(f"merged {finite.size - unique_pos.size} duplicate points")
-            xyz = centred[unique_pos]
-            tree = cKDTree(xyz)
-        else:
-            xyz = centred
         unique_input = finite[unique_pos]
-    n = xyz.shape[0]
-    if n < MIN_POINTS:
-        warnings.append(f"only {n} distinct finite points (need {MIN_POINTS}): no holes")
-        return _empty(n_input, cfg, timings, warnings)
-    k = cfg.k_neighbours
-    if n <= k:
-        k = n - 1
-        warnings.append(f"k_neighbours lowered from {cfg.k_neighbours} to {k}: only {n} distinct points")
-
-    with stage("neighbourhood"):
+        n = xyz.shape[0]
+        if n < MIN_POINTS or tree is None:
+            warnings.append(f"only {n} distinct finite points (need {MIN_POINTS}): no holes")
+            return _empty(n_input, cfg, timings, warnings)
+        k = cfg.k_neighbours
+        if n <= k:
+            k = n - 1
+            knn = None
+            warnings.append(f"k_neighbours lowered from {cfg.k_neighbours} to {k}: only {n} distinct points")
         nbr = build_neighbourhood(
             xyz,
             k,
@@ -120,6 +115,7 @@ def detect_holes(
             epsilon_spacing_factor=cfg.epsilon_spacing_factor,
             max_ball_neighbours=cfg.max_ball_neighbours,
             tree=tree,
+            knn=knn,
         )
         scale = _resolve_scale(cfg, nbr.spacing_m, nbr.epsilon_m)
     with stage("probability"):
@@ -190,23 +186,40 @@ def _as_points(points: np.ndarray) -> np.ndarray:
     return arr
 
 
-def _deduplicate(xyz: np.ndarray, tree: cKDTree | None, tolerance_m: float) -> tuple[np.ndarray, np.ndarray]:
-    """Positions of the points kept and, for every point, the position of the one it merges into."""
+def _distinct_points(
+    xyz: np.ndarray, k: int, tolerance_m: float
+) -> tuple[np.ndarray, cKDTree | None, tuple[np.ndarray, np.ndarray] | None, np.ndarray, np.ndarray]:
+    """Merge points closer than the tolerance; the K-nearest query is reused when there are none.
+
+    Returns the distinct points, their tree and (k+1)-nearest query, the positions kept, and for
+    every input position the distinct point it became.
+    """
     n = xyz.shape[0]
     identity = np.arange(n)
-    if tree is None or n == 0:
-        return identity, identity
-    pairs = tree.query_pairs(tolerance_m, output_type="ndarray")
-    if pairs.shape[0] == 0:
-        return identity, identity
-    graph = coo_matrix((np.ones(pairs.shape[0], dtype=np.int8), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
+    if n == 0:
+        return xyz, None, None, identity, identity
+    tree = cKDTree(xyz)
+    knn = knn_query(tree, xyz, k)
+    if knn[0].shape[1] < 2:
+        return xyz, tree, knn, identity, identity
+    suspects = np.flatnonzero(knn[0][:, 1] <= tolerance_m)
+    if suspects.size == 0:
+        return xyz, tree, knn, identity, identity
+    pairs = cKDTree(xyz[suspects]).query_pairs(tolerance_m, output_type="ndarray")
+    m = suspects.size
+    graph = coo_matrix((np.ones(pairs.shape[0], dtype=np.int8), (pairs[:, 0], pairs[:, 1])), shape=(m, m))
     _, labels = connected_components(graph, directed=False)
     first = np.full(labels.max() + 1, n, dtype=np.int64)
-    np.minimum.at(first, labels, identity)
-    keep = np.flatnonzero(first[labels] == identity)
+    np.minimum.at(first, labels, suspects)
+    target = identity.copy()
+    target[suspects] = first[labels]
+    keep = np.flatnonzero(target == identity)
     position = np.empty(n, dtype=np.int64)
     position[keep] = np.arange(keep.size)
-    return keep, position[first[labels]]
+    distinct = xyz[keep]
+    tree = cKDTree(distinct)
+    knn = knn_query(tree, distinct, k) if keep.size > k else None
+    return distinct, tree, knn, keep, position[target]
 
 
 def _resolve_scale(cfg: DetectorConfig, spacing_m: float, epsilon_m: float) -> ResolvedScale:
