@@ -20,7 +20,8 @@ def test_gtsp_json(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["gtsp", str(tmp_path / "sq.gtsp"), "--time-limit", "0.2", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["name"] == "sq" and out["cost"] == 34  # 10 + 10 + nint(14.14)
-    assert sorted(out["tour"]) in ([1, 2, 3], [1, 2, 5]) and out["seconds"] < 2.0
+    assert sorted(out["tour"]) in ([1, 2, 3], [1, 2, 5])
+    assert 0.0 < out["seconds"] < 2.0
 
 
 def test_gtsp_bad_file_exits_2(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

@@ -9,7 +9,7 @@ import sys
 import numpy as np
 
 from gtsp_solver.errors import GtspError
-from gtsp_solver.solver import SolverConfig, solve
+from gtsp_solver.solver import SolverConfig, solve, warm_up
 from gtsp_solver.tour_json import write_tour_json
 from gtsp_solver.tsplib import read_gtsp
 from gtsp_solver.viewpoints import load_areas, plan_tour
@@ -69,7 +69,9 @@ class SolveCommand:
                 matrix = np.load(args.cost_matrix)
             except (OSError, ValueError) as exc:
                 raise GtspError(f"{args.cost_matrix}: cannot load a matrix: {exc}") from exc
-        tour = plan_tour(views, _config(args), start_m=start, cost_matrix=matrix,
+        config = _config(args)
+        warm_up()
+        tour = plan_tour(views, config, start_m=start, cost_matrix=matrix,
                          closed=not args.open)
         write_tour_json(args.output, tour)
         if tour.skipped_clusters:
@@ -93,7 +95,9 @@ class GtspCommand:
     def run(self, args: argparse.Namespace) -> int:
         """Solve and print the cost (and the tour with ``--json``)."""
         instance = read_gtsp(args.file)
-        result = solve(instance, _config(args))
+        config = _config(args)
+        warm_up()
+        result = solve(instance, config)
         cost: float | int = int(result.cost) if instance.integral else result.cost
         if args.json:
             print(json.dumps({"name": instance.name, "cost": cost,

@@ -25,7 +25,7 @@ from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Float64MultiArray
 
 from gtsp_solver.errors import GtspError
-from gtsp_solver.solver import SolverConfig
+from gtsp_solver.solver import SolverConfig, warm_up
 from gtsp_solver.viewpoints import ViewpointSet, ViewpointTour, plan_tour
 
 __all__ = ["GtspNodeConfig", "GtspSolverNode", "clusters_to_viewpoints", "main", "tour_to_path"]
@@ -83,6 +83,7 @@ class GtspSolverNode(Node):
     def __init__(self) -> None:
         super().__init__("gtsp_solver_node")
         self.config = declare_config(self, GtspNodeConfig)
+        warm_up()
         self.views: ViewpointSet | None = None
         self.matrix: np.ndarray | None = None
         self.solved_key: tuple[bytes, ...] | None = None
