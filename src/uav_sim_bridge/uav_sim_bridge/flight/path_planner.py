@@ -29,9 +29,10 @@ __all__ = ["PathPlanner", "PlannedPath", "PlannerConfig", "pairwise_path_lengths
 class PlannerConfig:
     """Roadmap density, how far nodes connect, and the cost of a pair that cannot be joined."""
 
-    roadmap_spacing_m: float = 0.6
-    connect_radius_m: float = 2.0
+    roadmap_spacing_m: float = 0.8
+    connect_radius_m: float = 1.6
     shorten_costs: bool = True
+    shorten_max_points: int = 1500
     unreachable_cost_m: float = 1.0e6
     batch_size: int = 256
 
@@ -45,6 +46,8 @@ class PlannerConfig:
             )
         if not self.unreachable_cost_m > 0.0:
             raise ValueError(f"unreachable_cost_m must be > 0, got {self.unreachable_cost_m}")
+        if self.shorten_max_points < 0:
+            raise ValueError(f"shorten_max_points must be >= 0, got {self.shorten_max_points}")
         if self.batch_size < 1:
             raise ValueError(f"batch_size must be >= 1, got {self.batch_size}")
 
@@ -206,8 +209,10 @@ class PathPlanner:
     def pairwise_lengths(self, points_m: npt.ArrayLike) -> npt.NDArray[np.float64]:
         """Collision-free path length between every pair of points (N x N, metres, symmetric).
 
-        Straight-line length where the segment is free, the (shortened) roadmap length
-        otherwise, ``unreachable_cost_m`` where no path exists or a point is blocked.
+        Straight-line length where the segment is free, the roadmap length otherwise (string
+        pulled when ``shorten_costs`` and at most ``shorten_max_points`` points: the pull costs
+        O(N^2) line-of-sight walks), ``unreachable_cost_m`` where no path exists or a point is
+        blocked.
         """
         pts = np.ascontiguousarray(np.asarray(points_m, dtype=np.float64).reshape(-1, 3))
         n = len(pts)
@@ -216,6 +221,7 @@ class PathPlanner:
         cost = np.where(visible, euclid, np.inf)
         free = self.grid.is_free(pts)
         need = np.flatnonzero(free & ~visible.all(axis=1))
+        shorten = self.config.shorten_costs and n <= self.config.shorten_max_points
         if len(need):
             graph, coords = self._attach(pts)
             n_nodes = len(self.nodes_m)
@@ -227,10 +233,10 @@ class PathPlanner:
                 )
                 for row, i in enumerate(batch):
                     targets = np.flatnonzero(~visible[i] & free)
-                    targets = targets[targets > i] if self.config.shorten_costs else targets
+                    targets = targets[targets > i] if shorten else targets
                     if len(targets) == 0:
                         continue
-                    if self.config.shorten_costs:
+                    if shorten:
                         lengths = _shortened_lengths(
                             self.grid.blocked,
                             self.grid.origin_m,

@@ -1,0 +1,320 @@
+"""Flight benchmark: collision-free tour vs straight lines vs the thesis baseline, and MCAP recording.
+
+Planning (``--scene DIR`` with cloud.ply, mesh.ply, scene.json and areas.json from
+``holefill plan``; default: build the default scene and run detect + plan into /tmp):
+  - straight-line GTSP tour (Euclidean costs, straight segments: what the thesis optimises),
+  - thesis baseline: the Euclidean GTSP order, each leg then made collision-free,
+  - ours: GTSP on the collision-free cost matrix, flown as planned,
+  with planned length, flight time at the speed limits and the mesh clearance of every sample.
+Recording: a publisher process sends 64 x 1024 scans at 10 Hz x the speed factor to a
+``scan_recorder_node`` process; published vs recorded, write throughput, and a run killed with
+SIGKILL then recovered.
+
+Prints a table and writes bench/results/flight.json.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import textwrap
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+RESULTS = Path(__file__).resolve().parent / "results" / "flight.json"
+
+
+def _run(cmd: list[str]) -> None:
+    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
+
+
+def ensure_scene(scene: Path | None, seed: int) -> Path:
+    """A scene folder with areas.json; built with the holefill CLI when not given."""
+    if scene is not None:
+        return scene
+    out = Path(tempfile.gettempdir()) / f"holefill-bench-flight-scene-{seed}"
+    if not (out / "areas.json").is_file():
+        py = [sys.executable, "-m", "holefill.cli"]
+        _run([*py, "scene", "--seed", str(seed), "--out", str(out), "--quiet"])
+        _run([*py, "detect", str(out / "cloud.ply"), "-o", str(out / "holes.json"), "--quiet"])
+        _run([*py, "plan", str(out / "holes.json"), "--cloud", str(out / "cloud.ply"), "-o", str(out / "areas.json"), "--quiet"])
+    return out
+
+
+def _solve(cost: np.ndarray, clusters: list[np.ndarray], time_limit_s: float) -> list[int]:
+    from gtsp_solver.instance import GtspInstance
+    from gtsp_solver.solver import SolverConfig, solve
+
+    instance = GtspInstance(clusters=tuple(clusters), cost_matrix=cost, start=0, closed=True)
+    result = solve(instance, SolverConfig(time_limit_s=time_limit_s, seed=0))
+    nodes = list(result.tour.nodes)
+    k = nodes.index(0)
+    return nodes[k:] + nodes[:k]
+
+
+def bench_planning(scene: Path, time_limit_s: float) -> dict[str, Any]:
+    """Plan all three tours on one scene and measure them."""
+    from holefill.cloud_io import read_points
+    from uav_sim_bridge.flight.cli import mesh_clearance_m
+    from uav_sim_bridge.flight.occupancy_grid import GridConfig, OccupancyGrid
+    from uav_sim_bridge.flight.path_planner import PathPlanner, PlannerConfig
+    from uav_sim_bridge.flight.trajectory import TrajectoryConfig, plan_flight
+    from uav_sim_bridge.scene.mesh_io import load_mesh
+
+    timings: dict[str, float] = {}
+    t = time.perf_counter()
+    cloud = read_points(scene / "cloud.ply")
+    grid_cfg = GridConfig()
+    grid = OccupancyGrid.from_points(cloud, grid_cfg)
+    timings["grid_s"] = time.perf_counter() - t
+    t = time.perf_counter()
+    planner = PathPlanner(grid, PlannerConfig())
+    timings["roadmap_s"] = time.perf_counter() - t
+    spawn = np.asarray(json.loads((scene / "scene.json").read_text())["spawn"], dtype=np.float64)
+    traj_cfg = TrajectoryConfig()
+    takeoff = grid.nearest_free(spawn + [0.0, 0.0, traj_cfg.takeoff_height_m])
+    areas = json.loads((scene / "areas.json").read_text())
+    points, yaws, clusters = [takeoff], [0.0], [np.array([0])]
+    dropped_viewpoints = dropped_clusters = 0
+    for c in areas["clusters"]:
+        vps = np.array([v["position"] for v in c["viewpoints"]], dtype=np.float64).reshape(-1, 3)
+        free = grid.is_free(vps)
+        dropped_viewpoints += int((~free).sum())
+        if not free.any():
+            dropped_clusters += 1
+            continue
+        idx = []
+        for v, ok in zip(c["viewpoints"], free, strict=True):
+            if ok:
+                idx.append(len(points))
+                points.append(np.asarray(v["position"], dtype=np.float64))
+                yaws.append(float(v["yaw"]))
+        clusters.append(np.array(idx))
+    pts = np.vstack(points)
+    euclid = np.linalg.norm(pts[:, None] - pts[None], axis=2)
+    t = time.perf_counter()
+    cost = planner.pairwise_lengths(pts)
+    timings["cost_matrix_s"] = time.perf_counter() - t
+    unreachable = cost >= planner.config.unreachable_cost_m
+    # A viewpoint the roadmap cannot reach from the take-off point cannot be flown to.
+    reachable = ~unreachable[0]
+    clusters = [c[reachable[c]] for c in clusters]
+    lost = sum(1 for c in clusters if len(c) == 0)
+    clusters = [c for c in clusters if len(c)]
+    t = time.perf_counter()
+    order_e = _solve(euclid, clusters, time_limit_s)
+    timings["gtsp_euclidean_s"] = time.perf_counter() - t
+    t = time.perf_counter()
+    order_c = _solve(cost, clusters, time_limit_s)
+    timings["gtsp_collision_free_s"] = time.perf_counter() - t
+
+    def tour_len(order: list[int], matrix: np.ndarray) -> float:
+        return float(sum(matrix[a, b] for a, b in zip(order, order[1:] + order[:1], strict=True)))
+
+    mesh = load_mesh(scene / "mesh.ply")
+    out: dict[str, Any] = {}
+    for name, order in (("baseline_euclidean_order", order_e), ("ours_collision_free_costs", order_c)):
+        t = time.perf_counter()
+        vp = order[1:]
+        plan = plan_flight(planner, spawn, pts[vp], np.asarray(yaws)[vp], traj_cfg)
+        elapsed = time.perf_counter() - t
+        clearance = mesh_clearance_m(mesh.vertices_m, mesh.triangles, plan.trajectory.positions_m)
+        out[name] = {
+            "gtsp_cost_m": round(tour_len(order, euclid if name.startswith("baseline") else cost), 2),
+            "planned_length_m": round(plan.path_length_m, 2),
+            "trajectory_length_m": round(plan.trajectory.length_m, 2),
+            "flight_time_s": round(plan.trajectory.duration_s, 1),
+            "min_mesh_clearance_m": round(float(clearance.min()), 3),
+            "samples_within_0.1m_of_mesh": int((clearance < 0.1).sum()),
+            "samples": len(clearance),
+            "plan_s": round(elapsed, 2),
+        }
+    straight = tour_len(order_e, euclid)
+    straight_segments = np.vstack([pts[order_e], pts[order_e[:1]]])
+    free_segments = grid.segments_free(straight_segments[:-1], straight_segments[1:])
+    out["straight_line_gtsp"] = {
+        "length_m": round(straight, 2),
+        "legs": len(order_e),
+        "legs_through_obstacles": int((~free_segments).sum()),
+        "flight_time_at_max_speed_s": round(straight / traj_cfg.max_speed_xy_mps, 1),
+    }
+    out["scene"] = {
+        "path": str(scene),
+        "cloud_points": len(cloud),
+        "grid_cells": list(grid.shape),
+        "roadmap_nodes": len(planner.nodes_m),
+        "clusters": len(clusters) - 1,
+        "viewpoints": len(pts) - 1,
+        "viewpoints_dropped_inside_clearance": dropped_viewpoints,
+        "clusters_dropped": dropped_clusters + lost,
+        "clearance_m": grid_cfg.clearance_m,
+        "max_speed_xy_mps": traj_cfg.max_speed_xy_mps,
+    }
+    out["timings_s"] = {k: round(v, 2) for k, v in timings.items()}
+    return out
+
+
+_PUBLISHER = textwrap.dedent(
+    """
+    import sys, time, json
+    import numpy as np, rclpy
+    from holefill.pointcloud2 import to_pointcloud2
+    from holefill.qos import STREAM_QOS
+    from sensor_msgs.msg import PointCloud2
+    rate_hz, count = float(sys.argv[1]), int(sys.argv[2])
+    rclpy.init()
+    node = rclpy.create_node("bench_scan_publisher")
+    pub = node.create_publisher(PointCloud2, "uav/lidar/points", STREAM_QOS)
+    rng = np.random.default_rng(0)
+    pts = rng.normal(size=(64 * 1024, 3))
+    msg = to_pointcloud2(pts, frame_id="lidar", fields={"intensity": rng.random(64 * 1024).astype(np.float32)})
+    msg.height, msg.width, msg.row_step = 64, 1024, 1024 * msg.point_step
+    deadline = time.monotonic() + 20
+    while pub.get_subscription_count() == 0 and time.monotonic() < deadline:
+        time.sleep(0.05)
+    time.sleep(0.5)
+    t0 = time.monotonic()
+    sent = 0
+    for k in range(count):
+        due = t0 + k / rate_hz
+        wait = due - time.monotonic()
+        if wait > 0:
+            time.sleep(wait)
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(int(k * 1e8), 10**9)
+        pub.publish(msg)
+        sent += 1
+        if k % 100 == 0:
+            print(json.dumps({"sent": sent, "t": time.monotonic() - t0}), flush=True)
+    elapsed = time.monotonic() - t0
+    print(json.dumps({"sent": sent, "t": elapsed, "done": True, "bytes_per_msg": len(msg.data)}), flush=True)
+    time.sleep(2.0)
+    node.destroy_node()
+    rclpy.shutdown()
+    """
+)
+
+
+def _recorder(out: Path, env: dict[str, str]) -> subprocess.Popen[bytes]:
+    code = "import sys; from uav_sim_bridge.flight.recorder_node import main; sys.exit(main())"
+    cmd = [sys.executable, "-c", code, "--ros-args", "-p", f"output:={out}",
+           "-p", "topics:=['uav/lidar/points=sensor_msgs/msg/PointCloud2']", "-p", "chunk_period_s:=1.0"]
+    return subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+
+
+def bench_recording(speed_factor: float, minutes: float, kill_after_s: float) -> dict[str, Any]:
+    """Published vs recorded at 10 Hz x speed factor, throughput, and recovery after SIGKILL."""
+    from holefill.testing import free_domain_id, ros_environment
+    from uav_sim_bridge.flight.recorder import recover_recording
+    from uav_sim_bridge.flight.replay import recording_topics
+
+    rate_hz = 10.0 * speed_factor
+    count = int(round(minutes * 60.0 * 10.0))
+    tmp = Path(tempfile.mkdtemp(prefix="holefill-bench-rec-"))
+    env = ros_environment(free_domain_id())
+    out: dict[str, Any] = {"rate_hz_wall": rate_hz, "scan_points": 64 * 1024, "sim_minutes": minutes}
+
+    bag = tmp / "full"
+    rec = _recorder(bag, env)
+    time.sleep(2.0)
+    pub = subprocess.run([sys.executable, "-c", _PUBLISHER, str(rate_hz), str(count)], env=env,
+                         capture_output=True, text=True, check=True)
+    last = json.loads(pub.stdout.strip().splitlines()[-1])
+    time.sleep(3.0)
+    rec.send_signal(signal.SIGINT)
+    rec.wait(timeout=60)
+    recorded = recording_topics(bag)[0].count
+    size = sum(p.stat().st_size for p in bag.iterdir())
+    out["full_run"] = {
+        "published": last["sent"],
+        "recorded": recorded,
+        "lost": last["sent"] - recorded,
+        "publish_wall_s": round(last["t"], 1),
+        "achieved_rate_hz": round(last["sent"] / last["t"], 1),
+        "bag_bytes": size,
+        "write_throughput_MBps": round(size / 1e6 / last["t"], 1),
+    }
+    for p in bag.iterdir():
+        p.unlink()
+    bag.rmdir()
+
+    killed = tmp / "killed"
+    rec = _recorder(killed, env)
+    time.sleep(2.0)
+    n = int(rate_hz * kill_after_s * 3)
+    pub_proc = subprocess.Popen([sys.executable, "-c", _PUBLISHER, str(rate_hz), str(n)], env=env,
+                                stdout=subprocess.PIPE, text=True)
+    sent_at_kill = 0
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < kill_after_s + 30:
+        line = pub_proc.stdout.readline()
+        if not line:
+            break
+        info = json.loads(line)
+        sent_at_kill = info["sent"]
+        if info["t"] >= kill_after_s:
+            break
+    os.kill(rec.pid, signal.SIGKILL)
+    rec.wait()
+    pub_proc.kill()
+    pub_proc.wait()
+    t = time.perf_counter()
+    report = recover_recording(killed)
+    out["kill9"] = {
+        "published_before_kill_about": sent_at_kill,
+        "recovered": report.messages.get("uav/lidar/points", 0),
+        "truncated_tail": report.truncated,
+        "metadata_yaml_before_recovery": (killed / "metadata.yaml").exists(),
+        "recovery_s": round(time.perf_counter() - t, 2),
+        "chunk_period_s": 1.0,
+    }
+    return out
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--scene", type=Path, help="scene folder with cloud.ply, mesh.ply, scene.json, areas.json")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--gtsp-time-s", type=float, default=10.0)
+    parser.add_argument("--speed-factor", type=float, default=5.0)
+    parser.add_argument("--minutes", type=float, default=10.0, help="sim minutes of 10 Hz scans")
+    parser.add_argument("--kill-after-s", type=float, default=10.0)
+    parser.add_argument("--skip-recording", action="store_true")
+    parser.add_argument("--skip-planning", action="store_true")
+    args = parser.parse_args()
+    results: dict[str, Any] = {}
+    if RESULTS.is_file():
+        results = json.loads(RESULTS.read_text())
+    if not args.skip_planning:
+        results["planning"] = bench_planning(ensure_scene(args.scene, args.seed), args.gtsp_time_s)
+        p = results["planning"]
+        print(f"{'tour':32s} {'length m':>9s} {'time s':>7s} {'min clr m':>9s} {'<0.1m':>6s}")
+        s = p["straight_line_gtsp"]
+        print(f"{'straight-line GTSP':32s} {s['length_m']:9.1f} {s['flight_time_at_max_speed_s']:7.1f} {'-':>9s} "
+              f"{s['legs_through_obstacles']:>4d} legs blocked")
+        for key in ("baseline_euclidean_order", "ours_collision_free_costs"):
+            r = p[key]
+            print(f"{key:32s} {r['planned_length_m']:9.1f} {r['flight_time_s']:7.1f} {r['min_mesh_clearance_m']:9.3f} "
+                  f"{r['samples_within_0.1m_of_mesh']:6d}")
+        print("timings", p["timings_s"], "scene", p["scene"])
+    if not args.skip_recording:
+        results["recording"] = bench_recording(args.speed_factor, args.minutes, args.kill_after_s)
+        r = results["recording"]
+        f, k = r["full_run"], r["kill9"]
+        print(f"recording: published {f['published']} recorded {f['recorded']} lost {f['lost']} "
+              f"at {f['achieved_rate_hz']} Hz wall, {f['write_throughput_MBps']} MB/s")
+        print(f"kill -9 after ~{k['published_before_kill_about']} scans: recovered {k['recovered']} in {k['recovery_s']} s")
+    RESULTS.parent.mkdir(parents=True, exist_ok=True)
+    RESULTS.write_text(json.dumps(results, indent=2) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
