@@ -11,6 +11,7 @@ from holefill.qos import LATCHED_QOS
 from holefill.stamps import to_time_msg
 from nav_msgs.msg import Path as PathMsg
 from uav_sim_bridge.evaluation.dds_driver import DdsGraphDriver, _loaded, flight_finished
+from uav_sim_bridge.evaluation.launcher import free_udp_ports
 from uav_sim_bridge.evaluation.process_graph import NodeSpec, ProcessGraph, default_params_file
 from uav_sim_bridge.evaluation.recording import read_recording
 
@@ -63,9 +64,10 @@ def _straight_path(start_m: tuple[float, float, float], end_m: tuple[float, floa
 
 
 def test_flight_is_recorded_until_the_bridge_lands(tmp_path: Path, ros_domain: int, ros_probe) -> None:
+    companion, local = free_udp_ports(2)
     nodes = [
-        NodeSpec("uav_sitl", "uav_sitl", args=("--speed-factor", "4", "--lidar-columns", "512")),
-        NodeSpec("mavlink_bridge", "mavlink_bridge_node", {"connection": "udpin:0.0.0.0:14540"}),
+        NodeSpec("uav_sitl", "uav_sitl", args=("--speed-factor", "4", "--lidar-columns", "512", "--ports", f"{companion}:{local}")),
+        NodeSpec("mavlink_bridge", "mavlink_bridge_node", {"connection": f"udpin:0.0.0.0:{companion}"}),
     ]
 
     def recorder(path: Path) -> NodeSpec:

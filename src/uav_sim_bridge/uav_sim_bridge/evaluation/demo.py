@@ -23,7 +23,7 @@ from holefill.progress import Progress
 from uav_sim_bridge.evaluation.closed_loop import LoopConfig, LoopResult, run_closed_loop
 from uav_sim_bridge.evaluation.dds_driver import DdsGraphDriver
 from uav_sim_bridge.evaluation.errors import EvaluationError
-from uav_sim_bridge.evaluation.launcher import GraphSettings, graph_nodes
+from uav_sim_bridge.evaluation.launcher import GraphSettings, free_udp_ports, graph_nodes
 from uav_sim_bridge.evaluation.process_graph import NodeSpec, ProcessGraph, default_params_file
 from uav_sim_bridge.evaluation.report import write_html, write_json, write_png
 from uav_sim_bridge.evaluation.truth_io import load_truth
@@ -90,9 +90,10 @@ def run_demo(settings: DemoSettings, progress: Progress) -> dict[str, Any]:
         original = read_points(cloud_path)
         truth = load_truth(scene)
     spawn = tuple(float(v) for v in info["spawn"])
+    mavlink_port, sitl_port = free_udp_ports(2)
     graph_settings = GraphSettings(
         cloud=cloud_path.resolve(), mesh=(scene / "mesh.ply").resolve(), spawn_m=(spawn[0], spawn[1], spawn[2]),
-        speed_factor=settings.speed_factor,
+        speed_factor=settings.speed_factor, mavlink_port=mavlink_port, sitl_port=sitl_port,
     )
     nodes = [
         NodeSpec(n.name, n.script, {k: v for k, v in n.params.items() if k != "cloud_file"}, n.args)

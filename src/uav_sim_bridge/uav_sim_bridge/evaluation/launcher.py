@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import socket
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -14,7 +15,7 @@ from pathlib import Path
 from uav_sim_bridge.evaluation.errors import GraphError
 from uav_sim_bridge.evaluation.process_graph import NodeSpec, ProcessGraph, default_params_file
 
-__all__ = ["GraphSettings", "LaunchCommand", "graph_nodes"]
+__all__ = ["GraphSettings", "LaunchCommand", "free_udp_ports", "graph_nodes"]
 
 #: Node name (= section of ros2_ws/params/holefill.yaml) -> console script, in start order.
 GRAPH: tuple[tuple[str, str], ...] = (
@@ -28,7 +29,23 @@ GRAPH: tuple[tuple[str, str], ...] = (
     ("cloud_publisher", "cloud_publisher"),
 )
 
+#: PX4 SITL convention: the vehicle sends to the companion port 14540 from its local port 14580.
 SITL_PORT = 14540
+SITL_LOCAL_PORT = 14580
+
+
+def free_udp_ports(count: int) -> list[int]:
+    """``count`` distinct UDP ports that are free on this host right now."""
+    sockets = []
+    try:
+        for _ in range(count):
+            sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+            sock.bind(("127.0.0.1", 0))
+            sockets.append(sock)
+        return [int(sock.getsockname()[1]) for sock in sockets]
+    finally:
+        for sock in sockets:
+            sock.close()
 
 
 @dataclass(frozen=True)
@@ -42,10 +59,15 @@ class GraphSettings:
     connection: str | None = None
     record: Path | None = None
     sitl_args: tuple[str, ...] = ()
+    mavlink_port: int = SITL_PORT
+    sitl_port: int = SITL_LOCAL_PORT
 
     def __post_init__(self) -> None:
         if self.speed_factor <= 0:
             raise ValueError(f"speed_factor must be positive, got {self.speed_factor}")
+        for name in ("mavlink_port", "sitl_port"):
+            if not 1024 <= getattr(self, name) <= 65535:
+                raise ValueError(f"{name} must be a UDP port in 1024..65535, got {getattr(self, name)}")
         if self.connection is None and self.mesh is None:
             raise ValueError("without a MAVLink connection the SITL needs a mesh")
 
@@ -62,14 +84,14 @@ def graph_nodes(settings: GraphSettings, *, include: Sequence[str] | None = None
         "trajectory": NodeSpec("trajectory", "trajectory_node", {"start_m": spawn_m}),
         "mavlink_bridge": NodeSpec(
             "mavlink_bridge", "mavlink_bridge_node",
-            {"connection": settings.connection or f"udpin:0.0.0.0:{SITL_PORT}", "origin_map_m": spawn_m},
+            {"connection": settings.connection or f"udpin:0.0.0.0:{settings.mavlink_port}", "origin_map_m": spawn_m},
         ),
     }
     if settings.connection is None and settings.mesh is not None:
         specs["uav_sitl"] = NodeSpec(
             "uav_sitl", "uav_sitl",
             args=("--mesh", str(settings.mesh), "--spawn", spawn, "--speed-factor", f"{settings.speed_factor:g}",
-                  *settings.sitl_args),
+                  "--ports", f"{settings.mavlink_port}:{settings.sitl_port}", *settings.sitl_args),
         )
     if settings.record is not None:
         specs["scan_recorder"] = NodeSpec("scan_recorder", "scan_recorder_node", {"output": str(settings.record)})
