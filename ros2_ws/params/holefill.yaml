@@ -10,11 +10,16 @@ cloud_publisher:
 hole_detector:
   ros__parameters: {}
 scan_area_planner:
-  ros__parameters: {}
+  ros__parameters:
+    clearance_m: 0.5
 gtsp_solver:
   ros__parameters: {}
 trajectory:
-  ros__parameters: {}
+  ros__parameters:
+    # Flight clearance below the planner's viewpoint clearance (scan_area_planner clearance_m
+    # 0.5 m): every planned viewpoint is then outside the inflated grid despite the 0.2 m cells.
+    grid:
+      clearance_m: 0.3
 mavlink_bridge:
   ros__parameters:
     connection: "udpin:0.0.0.0:14540"
