@@ -2,7 +2,8 @@
 
 Each seed of the default scene (church) is built in a fresh process so peak memory is per
 scene. Ray throughput of our Open3D ``MeshRaycaster`` is compared, in the same run and on the
-same rays, with trimesh's ray caster (the peer; embree-less numpy). Targets from issue 3:
+same rays, with a brute-force numpy Moller-Trumbore caster (the peer; trimesh's caster needs
+rtree, which is not installed), which also checks the first hits agree. Targets from issue 3:
 1-2 M cloud points, 20-80 truth holes of 0.01-5 m^2, under 60 s, under 4 GB.
 Writes bench/results/scene.json.
 """
@@ -49,10 +50,27 @@ print(json.dumps({
 """
 
 
-def ray_throughput(n_rays: int, n_peer: int) -> dict[str, float]:
-    """Rays per second of MeshRaycaster and of trimesh's caster on the default church."""
-    import trimesh
+def _moller_trumbore(origin: np.ndarray, dirs: np.ndarray, tri: np.ndarray, chunk: int = 256) -> np.ndarray:
+    """First-hit distance by brute force over every triangle (numpy Moller-Trumbore), the peer."""
+    a, e1, e2 = tri[:, 0], tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]
+    out = np.full(len(dirs), np.inf)
+    s = origin - a
+    for k in range(0, len(dirs), chunk):
+        d = dirs[k:k + chunk, None, :]
+        p = np.cross(d, e2[None])
+        det = np.einsum("rtk,tk->rt", p, e1)
+        inv = 1.0 / np.where(np.abs(det) < 1e-12, np.nan, det)
+        u = np.einsum("rtk,tk->rt", p, s) * inv
+        q = np.cross(s, e1)
+        v = np.einsum("rk,tk->rt", dirs[k:k + chunk], q) * inv
+        t = np.einsum("tk,tk->t", e2, q)[None, :] * inv
+        ok = (u >= 0) & (v >= 0) & (u + v <= 1) & (t > 1e-9)
+        out[k:k + chunk] = np.min(np.where(ok, t, np.inf), axis=1)
+    return out
 
+
+def ray_throughput(n_rays: int, n_peer: int) -> dict[str, float]:
+    """Rays per second of MeshRaycaster (all threads, one thread) and of a brute-force peer."""
     from uav_sim_bridge.raycast import MeshRaycaster
     from uav_sim_bridge.scene.building import build_building, plan_building
     from uav_sim_bridge.scene.survey import fibonacci_directions
@@ -64,17 +82,14 @@ def ray_throughput(n_rays: int, n_peer: int) -> dict[str, float]:
     t = time.perf_counter()
     ours = caster.cast(origin[None, :], d)
     ours_s = time.perf_counter() - t
-    mesh = trimesh.Trimesh(building.vertices_m, building.triangles, process=False)
-    peer = trimesh.ray.ray_triangle.RayMeshIntersector(mesh)
-    sub = d[:: max(n_rays // n_peer, 1)][:n_peer]
+    step = max(n_rays // n_peer, 1)
+    sub = d[::step][:n_peer]
     t = time.perf_counter()
-    loc, idx_ray, _ = peer.intersects_location(np.broadcast_to(origin, sub.shape), sub, multiple_hits=False)
+    peer_dist = _moller_trumbore(origin, sub, building.vertices_m[building.triangles])
     peer_s = time.perf_counter() - t
-    peer_dist = np.full(len(sub), np.inf)
-    peer_dist[idx_ray] = np.linalg.norm(loc - origin, axis=1)
-    ours_sub = ours.distance_m[:: max(n_rays // n_peer, 1)][:n_peer]
-    agree = float(np.mean(np.abs(np.where(np.isfinite(peer_dist), peer_dist, 0) - np.where(np.isfinite(ours_sub), ours_sub, 0)) < 1e-3))
-    return {"rays": n_rays, "ours_rays_per_s": n_rays / ours_s, "peer": "trimesh.ray.ray_triangle",
+    ours_sub = ours.distance_m[::step][:n_peer]
+    agree = float(np.mean(np.isclose(peer_dist, ours_sub, atol=1e-3) | (np.isinf(peer_dist) & np.isinf(ours_sub))))
+    return {"rays": n_rays, "ours_rays_per_s": n_rays / ours_s, "peer": "numpy brute-force Moller-Trumbore",
             "peer_rays": len(sub), "peer_rays_per_s": len(sub) / peer_s, "agreement": agree,
             "triangles": int(len(building.triangles))}
 
@@ -85,7 +100,7 @@ def main() -> int:
     parser.add_argument("--kinds", nargs="+", default=["church", "chapel"])
     parser.add_argument("--out", type=Path, default=Path("/tmp/holefill_bench_scene"))
     parser.add_argument("--rays", type=int, default=2_000_000)
-    parser.add_argument("--peer-rays", type=int, default=20_000)
+    parser.add_argument("--peer-rays", type=int, default=4_000)
     args = parser.parse_args()
     rows = []
     for kind in args.kinds:

@@ -28,6 +28,11 @@ def room(builder: MeshBuilder) -> None:
 @pytest.fixture
 def pillar_room() -> tuple[np.ndarray, np.ndarray]:
     """Box room with one floor-to-ceiling square pillar (open ends, closed by floor and ceiling)."""
+    return pillar_room_mesh()
+
+
+def pillar_room_mesh() -> tuple[np.ndarray, np.ndarray]:
+    """The pillar room's vertices and triangles."""
     mb = MeshBuilder()
     room(mb)
     lo, hi = PILLAR

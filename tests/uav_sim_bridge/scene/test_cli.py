@@ -10,6 +10,8 @@ import pytest
 
 from holefill.cli import main
 from holefill.cloud_io import read_cloud
+from uav_sim_bridge.scene.building import build_building, plan_building
+from uav_sim_bridge.scene.mesh_io import write_mesh_ply
 from uav_sim_bridge.scene.truth import Truth
 
 FILES = ("mesh.ply", "cloud.ply", "truth.npz", "truth.json", "scene.json")
@@ -19,7 +21,7 @@ FILES = ("mesh.ply", "cloud.ply", "truth.npz", "truth.json", "scene.json")
 def chapels(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     root = tmp_path_factory.mktemp("scenes")
     out = {}
-    for name, seed, extra in (("a", 4, ["--png"]), ("b", 4, []), ("c", 5, [])):
+    for name, seed, extra in (("a", 4, ["--png"]), ("b", 4, [])):
         folder = root / name
         assert main(["scene", "--kind", "chapel", "--seed", str(seed), "--out", str(folder), "--quiet", *extra]) == 0
         out[name] = folder
@@ -37,8 +39,10 @@ def test_same_seed_writes_byte_identical_files(chapels: dict[str, Path]) -> None
         assert (chapels["a"] / name).read_bytes() == (chapels["b"] / name).read_bytes(), name
 
 
-def test_other_seed_builds_another_chapel(chapels: dict[str, Path]) -> None:
-    assert (chapels["a"] / "mesh.ply").read_bytes() != (chapels["c"] / "mesh.ply").read_bytes()
+def test_other_seed_builds_another_chapel(chapels: dict[str, Path], tmp_path: Path) -> None:
+    other = build_building(plan_building("chapel", 5))
+    write_mesh_ply(tmp_path / "mesh.ply", other.vertices_m, other.triangles, other.material)
+    assert (chapels["a"] / "mesh.ply").read_bytes() != (tmp_path / "mesh.ply").read_bytes()
 
 
 def test_chapel_is_the_small_fast_scene(chapels: dict[str, Path]) -> None:

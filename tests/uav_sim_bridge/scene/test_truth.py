@@ -40,18 +40,25 @@ def _pillar_shadow_area_m2() -> float:
     return 2 * wedge + wall + back_faces
 
 
-def test_pillar_shadow_is_the_one_hole_with_its_analytic_area(pillar_room) -> None:
-    v, f = pillar_room
-    truth = compute_truth(v, f, STATION[None, :], FULL_SPHERE, FINE)
+@pytest.fixture(scope="module")
+def pillar_truth() -> Truth:
+    """The truth of the pillar room surveyed from its one station (computed once)."""
+    from .conftest import pillar_room_mesh
+
+    v, f = pillar_room_mesh()
+    return compute_truth(v, f, STATION[None, :], FULL_SPHERE, FINE)
+
+
+def test_pillar_shadow_is_the_one_hole_with_its_analytic_area(pillar_truth: Truth) -> None:
+    truth = pillar_truth
     assert len(truth.holes) == 1
     expected = _pillar_shadow_area_m2()
     assert truth.holes[0].area_m2 == pytest.approx(expected, rel=0.05)
     assert truth.holes[0].reachable
 
 
-def test_faces_hidden_inside_the_pillar_are_interior_not_holes(pillar_room) -> None:
-    v, f = pillar_room
-    truth = compute_truth(v, f, STATION[None, :], FULL_SPHERE, FINE)
+def test_faces_hidden_inside_the_pillar_are_interior_not_holes(pillar_truth: Truth) -> None:
+    truth = pillar_truth
     footprint = (PILLAR[1] - PILLAR[0]) ** 2
     assert truth.summary["interior_area_m2"] == pytest.approx(2 * footprint, rel=0.15)
     lo, hi = PILLAR
@@ -59,9 +66,8 @@ def test_faces_hidden_inside_the_pillar_are_interior_not_holes(pillar_room) -> N
     assert not inside.any()
 
 
-def test_hole_boundary_is_seen_surface_along_the_shadow_edge(pillar_room) -> None:
-    v, f = pillar_room
-    truth = compute_truth(v, f, STATION[None, :], FULL_SPHERE, FINE)
+def test_hole_boundary_is_seen_surface_along_the_shadow_edge(pillar_truth: Truth) -> None:
+    truth = pillar_truth
     boundary = truth.hole_boundary(0)
     assert len(boundary) > 100
     samples = truth.hole_samples(0)

@@ -26,7 +26,7 @@ FloatArray = npt.NDArray[np.float64]
 class ScannerConfig:
     """A spherical TLS scanner and the cloud thinning (angles in degrees, lengths in metres)."""
 
-    angular_step_deg: float = 0.25
+    angular_step_deg: float = 0.3
     min_range_m: float = 0.6
     max_range_m: float = 60.0
     range_noise_m: float = 0.002
@@ -121,16 +121,18 @@ def thin_to_spacing(points_m: FloatArray, spacing_m: float) -> npt.NDArray[np.in
     """Indices keeping, per ``spacing_m`` voxel, the point nearest the voxel centre (sorted)."""
     if spacing_m <= 0 or len(points_m) == 0:
         return np.arange(len(points_m))
-    scaled = points_m / spacing_m
-    cell = np.floor(scaled).astype(np.int64)
-    offset = np.sum((scaled - cell - 0.5) ** 2, axis=1)
-    cell -= cell.min(axis=0)
-    dims = cell.max(axis=0) + 1
-    key = (cell[:, 0] * dims[1] + cell[:, 1]) * dims[2] + cell[:, 2]
-    rank = np.minimum(offset / 0.75 * 1023, 1023).astype(np.int64)
-    order = np.argsort(key * 1024 + rank, kind="stable")
+    scaled = (points_m - points_m.min(axis=0)).astype(np.float32) / np.float32(spacing_m)
+    cell = np.floor(scaled)
+    frac = scaled - cell - np.float32(0.5)
+    offset = np.einsum("ij,ij->i", frac, frac)
+    cell_i = cell.astype(np.int64)
+    dims = cell_i.max(axis=0) + 1
+    key = (cell_i[:, 0] * dims[1] + cell_i[:, 1]) * dims[2] + cell_i[:, 2]
+    rank = np.minimum(offset * np.float32(1023 / 0.75), 1023).astype(np.int64)
+    order = np.argsort(key * 1024 + rank)
+    sorted_key = key[order]
     first = np.ones(len(order), dtype=bool)
-    first[1:] = key[order][1:] != key[order][:-1]
+    first[1:] = sorted_key[1:] != sorted_key[:-1]
     return np.sort(order[first])
 
 
