@@ -117,6 +117,11 @@ class OccupancyMap:
         dist, _ = self.tree.query(np.atleast_2d(points_m), k=1)
         return np.asarray(dist, dtype=np.float64)
 
+    def too_close(self, points_m: npt.NDArray[np.float64], clearance_m: float) -> npt.NDArray[np.bool_]:
+        """Whether some cloud point lies closer than ``clearance_m`` to each point."""
+        dist, _ = self.tree.query(np.atleast_2d(points_m), k=1, distance_upper_bound=clearance_m)
+        return np.asarray(dist) < clearance_m
+
     def blocked(self, starts_m: npt.NDArray[np.float64], ends_m: npt.NDArray[np.float64]) -> npt.NDArray[np.bool_]:
         """Whether each segment crosses an occupied voxel of the thickened (dilated) grid."""
         return segments_blocked(self.thick, self.origin_m, self.voxel_m, starts_m, ends_m)

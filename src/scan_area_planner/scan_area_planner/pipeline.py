@@ -18,7 +18,7 @@ from scan_area_planner.rectangles import Rectangle, bounding_rectangle, plane_ba
 from scan_area_planner.region_sampling import (
     REJECTION_REASONS,
     farthest_point_subset,
-    filter_candidates,
+    filter_batch,
     sample_candidates,
     share_between,
     slab_of,
@@ -282,37 +282,44 @@ def plan_scan_areas(
     kept: list[tuple[int, Rectangle, npt.NDArray[np.float64], npt.NDArray[np.float64], npt.NDArray[np.float64]]] = []
     records: list[tuple[int, int, Rectangle, int, dict[str, int], int | None]] = []
     while pending:
-        hole_id, plane_index, rect, loop, depth = pending.pop(0)
-        samples = sample_candidates(rect, params)
-        found = filter_candidates(samples, rect, sensor, params, occupancy)
-        n_sampled += found.n_sampled
-        for k, v in found.rejected.items():
-            total_rejected[k] += v
-        if not len(found.positions_m) and (found.n_sampled == 0 or found.rejected["field_of_view"]):
-            halves = _halve(rect, loop, params, depth)
-            if halves:
-                pending[:0] = [(hole_id, plane_index, tile, loop, depth + 1) for tile in halves]
-                continue
-        slot: int | None = None
-        if len(found.positions_m):
-            pick = farthest_point_subset(found.positions_m, params.max_samples_per_cluster)
-            slot = len(kept)
-            kept.append((hole_id, rect, found.positions_m[pick], found.yaw_rad[pick], found.pitch_rad[pick]))
-        else:
-            infeasible.append(Infeasible(hole_id, _reason_text(found.n_sampled, found.rejected), rect))
-        records.append((hole_id, plane_index, rect, found.n_sampled, found.rejected, slot))
+        batch, pending = pending, []
+        found_all = filter_batch(
+            [sample_candidates(item[2], params) for item in batch], [item[2] for item in batch],
+            sensor, params, occupancy,
+        )
+        for (hole_id, plane_index, rect, loop, depth), found in zip(batch, found_all, strict=True):
+            n_sampled += found.n_sampled
+            for k, v in found.rejected.items():
+                total_rejected[k] += v
+            if not len(found.positions_m) and (found.n_sampled == 0 or found.rejected["field_of_view"]):
+                halves = _halve(rect, loop, params, depth)
+                if halves:
+                    pending.extend((hole_id, plane_index, tile, loop, depth + 1) for tile in halves)
+                    continue
+            slot: int | None = None
+            if len(found.positions_m):
+                pick = farthest_point_subset(found.positions_m, params.max_samples_per_cluster)
+                slot = len(kept)
+                kept.append((hole_id, rect, found.positions_m[pick], found.yaw_rad[pick], found.pitch_rad[pick]))
+            else:
+                infeasible.append(Infeasible(hole_id, _reason_text(found.n_sampled, found.rejected), rect))
+            records.append((hole_id, plane_index, rect, found.n_sampled, found.rejected, slot))
     timings["sampling_visibility"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
     extra: list[list[tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], npt.NDArray[np.float64]]]] = [[] for _ in kept]
     if params.share_viewpoints and len(kept) > 1:
         centres = np.array([k[1].center_m for k in kept])
-        tree = cKDTree(centres)
-        for i, j in sorted(tree.query_pairs(2.0 * params.d_max_m)):
-            for src, dst in ((i, j), (j, i)):
-                ok, yaw, pitch = share_between(kept[src][2], kept[dst][1], sensor, params, occupancy)
-                if ok.any():
-                    extra[dst].append((kept[src][2][ok], yaw[ok], pitch[ok]))
+        neighbours = cKDTree(centres).query_ball_point(centres, 2.0 * params.d_max_m)
+        for dst, near in enumerate(neighbours):
+            sources = [src for src in near if src != dst]
+            if not sources:
+                continue
+            candidates = np.vstack([kept[src][2] for src in sources])
+            ok, yaw, pitch = share_between(candidates, kept[dst][1], sensor, params, occupancy)
+            if ok.any():
+                pick = farthest_point_subset(candidates[ok], params.max_samples_per_cluster)
+                extra[dst].append((candidates[ok][pick], yaw[ok][pick], pitch[ok][pick]))
     clusters = []
     for slot, (hole_id, rect, pos, yaw, pitch) in enumerate(kept):
         parts_p, parts_y, parts_t = [pos], [yaw], [pitch]

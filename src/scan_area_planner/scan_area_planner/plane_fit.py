@@ -23,6 +23,9 @@ __all__ = [
 
 _MERGE_ANGLE_DEG = 15.0
 _MAX_DISTANCE_ENTRIES = 4_000_000
+_MAX_SCORING_POINTS = 400
+_CHUNK_HYPOTHESES = 64
+_CONFIDENCE = 0.9999
 
 
 @dataclass(frozen=True)
@@ -74,6 +77,14 @@ def refine_plane(points_m: npt.NDArray[np.float64]) -> Plane:
     return Plane(point_m=centroid, normal=normal)
 
 
+def _needed_hypotheses(inlier_ratio: float) -> float:
+    """Hypotheses after which an all-inlier triple was drawn with 99.99 % confidence."""
+    w3 = min(max(inlier_ratio, 1e-6), 1.0) ** 3
+    if w3 >= 1.0:
+        return 0.0
+    return float(np.log(1.0 - _CONFIDENCE) / np.log(1.0 - w3))
+
+
 def ransac_plane(
     points_m: npt.NDArray[np.float64],
     iterations: int,
@@ -82,13 +93,16 @@ def ransac_plane(
 ) -> tuple[Plane, npt.NDArray[np.bool_]] | None:
     """Best plane by inlier count over ``iterations`` random triples, refined on its inliers.
 
-    Ties in the inlier count go to the smaller summed inlier distance. Returns ``None`` when no
-    triple spans a plane (collinear input).
+    Ties in the inlier count go to the smaller summed inlier distance; hypotheses are scored
+    on at most 400 of the points (a seeded subset) and drawing stops early once the best
+    inlier ratio makes an all-inlier triple 99.99 % certain to have been drawn. Returns ``None`` when no triple spans a
+    plane (collinear input).
     """
     n = len(points_m)
     if n < 3:
         return None
     triples = rng.integers(0, n, size=(iterations, 3))
+    scoring = points_m if n <= _MAX_SCORING_POINTS else points_m[rng.choice(n, _MAX_SCORING_POINTS, replace=False)]
     a, b, c = points_m[triples[:, 0]], points_m[triples[:, 1]], points_m[triples[:, 2]]
     normals = np.cross(b - a, c - a)
     norms = np.linalg.norm(normals, axis=1)
@@ -100,9 +114,10 @@ def ransac_plane(
     anchors = a[valid]
     offsets = np.einsum("ij,ij->i", normals, anchors)
     best_count, best_cost, best = -1, np.inf, 0
-    chunk = max(1, _MAX_DISTANCE_ENTRIES // n)
+    chunk = max(_CHUNK_HYPOTHESES, _MAX_DISTANCE_ENTRIES // len(scoring) // _CHUNK_HYPOTHESES * _CHUNK_HYPOTHESES)
+    chunk = min(chunk, _CHUNK_HYPOTHESES * 4)
     for start in range(0, len(normals), chunk):
-        dist = np.abs(points_m @ normals[start:start + chunk].T - offsets[start:start + chunk])
+        dist = np.abs(scoring @ normals[start:start + chunk].T - offsets[start:start + chunk])
         inliers = dist <= threshold_m
         counts = inliers.sum(axis=0)
         costs = np.where(inliers, dist, 0.0).sum(axis=0)
@@ -110,6 +125,8 @@ def ransac_plane(
         top = int(order[0])
         if counts[top] > best_count or (counts[top] == best_count and costs[top] < best_cost):
             best_count, best_cost, best = int(counts[top]), float(costs[top]), start + top
+        if start + chunk >= _needed_hypotheses(best_count / len(scoring)):
+            break
     plane = Plane(point_m=anchors[best], normal=normals[best])
     inliers = plane.distance_m(points_m) <= threshold_m
     if inliers.sum() >= 3 and not is_degenerate(points_m[inliers]):

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 import numpy.typing as npt
@@ -26,7 +27,7 @@ class Rectangle:
     half_width_m: float
     half_height_m: float
 
-    @property
+    @cached_property
     def corners_m(self) -> npt.NDArray[np.float64]:
         """The four corners, counter-clockwise seen from the open side: (-,-), (+,-), (+,+), (-,+)."""
         signs = np.array([[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]])
@@ -36,15 +37,19 @@ class Rectangle:
             + signs[:, 1:] * self.half_height_m * self.v_axis
         )
 
-    @property
+    @cached_property
     def targets_m(self) -> npt.NDArray[np.float64]:
         """Points a viewpoint must see: the four corners and the centre (5 x 3)."""
         return np.vstack([self.corners_m, self.center_m])
 
     def to_local(self, points_m: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
         """Map ENU points to rectangle coordinates (along u, along v, height above the plane)."""
-        rel = points_m - self.center_m
-        return np.stack([rel @ self.u_axis, rel @ self.v_axis, rel @ self.normal], axis=-1)
+        return (points_m - self.center_m) @ self.basis.T
+
+    @cached_property
+    def basis(self) -> npt.NDArray[np.float64]:
+        """Rows u, v, normal: local = (p - centre) @ basis.T, p = centre + local @ basis."""
+        return np.stack([self.u_axis, self.v_axis, self.normal])
 
 
 def plane_basis(normal: npt.NDArray[np.float64]) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:

@@ -17,12 +17,13 @@ from scan_area_planner.config import PlannerConfig, SensorModel
 from scan_area_planner.occupancy import OccupancyMap
 from scan_area_planner.rectangles import Rectangle
 from scan_area_planner.scan_region import RegionLimits, region_contains, sample_region_boundary
-from scan_area_planner.visibility import in_field_of_view, occluded, pointing
+from scan_area_planner.visibility import in_field_of_view, occluded, occluded_targets, pointing
 
 __all__ = [
     "REJECTION_REASONS",
     "CandidateSet",
     "farthest_point_subset",
+    "filter_batch",
     "filter_candidates",
     "limits_of",
     "sample_candidates",
@@ -89,46 +90,63 @@ def filter_candidates(
     occupancy: OccupancyMap,
 ) -> CandidateSet:
     """Apply the checks of :data:`REJECTION_REASONS` in order; return survivors and counts."""
-    rejected = dict.fromkeys(REJECTION_REASONS, 0)
-    keep = np.ones(len(samples_m), dtype=bool)
+    return filter_batch([samples_m], [rect], sensor, config, occupancy)[0]
 
-    def reject(reason: str, bad: npt.NDArray[np.bool_]) -> None:
-        hit = keep & bad
-        rejected[reason] += int(hit.sum())
-        keep[hit] = False
 
-    if len(config.geofence_m) == 6:
+def filter_batch(
+    samples: list[npt.NDArray[np.float64]],
+    rects: list[Rectangle],
+    sensor: SensorModel,
+    config: PlannerConfig,
+    occupancy: OccupancyMap,
+) -> list[CandidateSet]:
+    """:func:`filter_candidates` for many rectangles at once (one vectorised pass per check)."""
+    n_rects = len(rects)
+    counts = np.array([len(s) for s in samples], dtype=np.int64)
+    pos = np.vstack(samples) if counts.sum() else np.empty((0, 3))
+    owner = np.repeat(np.arange(n_rects), counts)
+    rejected = {reason: np.zeros(n_rects, dtype=np.int64) for reason in REJECTION_REASONS}
+    keep = np.ones(len(pos), dtype=bool)
+
+    def reject(reason: str, bad_kept: npt.NDArray[np.bool_]) -> None:
+        idx = np.flatnonzero(keep)[bad_kept]
+        rejected[reason] += np.bincount(owner[idx], minlength=n_rects)
+        keep[idx] = False
+
+    centres = np.array([r.center_m for r in rects]).reshape(-1, 3)
+    if len(config.geofence_m) == 6 and len(pos):
         fence = np.asarray(config.geofence_m)
-        reject("geofence", ~np.all((samples_m >= fence[:3]) & (samples_m <= fence[3:]), axis=1))
-    if not config.obstacle_checks:
-        yaw, pitch = pointing(samples_m, rect.center_m, sensor)
-        return CandidateSet(samples_m[keep], yaw[keep], pitch[keep], len(samples_m), rejected)
-    if keep.any():
-        too_close = np.zeros(len(samples_m), dtype=bool)
-        too_close[keep] = occupancy.clearance_m(samples_m[keep]) < config.clearance_m
-        reject("clearance", too_close)
-    reject("outside_free_space", ~occupancy.in_free_space(samples_m))
-    yaw = np.zeros(len(samples_m))
-    pitch = np.zeros(len(samples_m))
-    if keep.any():
-        fov, hidden, yaw_k, pitch_k = _visible_mask(
-            samples_m[keep], rect, sensor, occupancy, slab_of(config, occupancy.voxel_m)
-        )
+        reject("geofence", ~np.all((pos >= fence[:3]) & (pos <= fence[3:]), axis=1))
+    if config.obstacle_checks and keep.any():
+        reject("clearance", occupancy.too_close(pos[keep], config.clearance_m))
+    if config.obstacle_checks and keep.any():
+        reject("outside_free_space", ~occupancy.in_free_space(pos[keep]))
+    yaw, pitch = pointing(pos, centres[owner], sensor)
+    if config.obstacle_checks and keep.any():
         idx = np.flatnonzero(keep)
-        yaw[idx], pitch[idx] = yaw_k, pitch_k
-        bad_fov = np.zeros(len(samples_m), dtype=bool)
-        bad_fov[idx[~fov]] = True
-        reject("field_of_view", bad_fov)
-        bad_hidden = np.zeros(len(samples_m), dtype=bool)
-        bad_hidden[idx[hidden]] = True
-        reject("occluded", bad_hidden)
-    return CandidateSet(
-        positions_m=samples_m[keep],
-        yaw_rad=yaw[keep],
-        pitch_rad=pitch[keep],
-        n_sampled=len(samples_m),
-        rejected=rejected,
-    )
+        targets = np.stack([r.targets_m for r in rects])[owner[idx]]
+        reject("field_of_view", ~in_field_of_view(pos[idx], yaw[idx], pitch[idx], targets, sensor))
+    if config.obstacle_checks and keep.any():
+        idx = np.flatnonzero(keep)
+        targets = np.stack([r.targets_m for r in rects])[owner[idx]]
+        normals = np.array([r.normal for r in rects])[owner[idx]]
+        reject("occluded", occluded_targets(pos[idx], targets, normals, occupancy,
+                                            slab_m=slab_of(config, occupancy.voxel_m)))
+    out = []
+    bounds = np.concatenate([[0], np.cumsum(counts)])
+    for i in range(n_rects):
+        sel = slice(bounds[i], bounds[i + 1])
+        k = keep[sel]
+        out.append(
+            CandidateSet(
+                positions_m=pos[sel][k],
+                yaw_rad=yaw[sel][k],
+                pitch_rad=pitch[sel][k],
+                n_sampled=int(counts[i]),
+                rejected={reason: int(rejected[reason][i]) for reason in REJECTION_REASONS},
+            )
+        )
+    return out
 
 
 def farthest_point_subset(points_m: npt.NDArray[np.float64], count: int) -> npt.NDArray[np.int64]:

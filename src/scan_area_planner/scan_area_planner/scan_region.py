@@ -33,7 +33,6 @@ __all__ = [
     "sample_region_boundary",
 ]
 
-_BISECTION_STEPS = 32
 
 
 @dataclass(frozen=True)
@@ -73,6 +72,35 @@ def fibonacci_hemisphere(count: int) -> npt.NDArray[np.float64]:
     return np.stack([r * np.cos(theta), r * np.sin(theta), z], axis=1)
 
 
+def _distance_crossing(
+    wx: npt.NDArray[np.float64],
+    wy: npt.NDArray[np.float64],
+    wz: npt.NDArray[np.float64],
+    a: float,
+    b: float,
+    d: float,
+) -> npt.NDArray[np.float64]:
+    """Smallest t with ``dist(t * w, R) = d``; the distance is piecewise quadratic in t.
+
+    Pieces end where ``t |wx| = a`` and ``t |wy| = b``: before both only the height counts,
+    between them one in-plane excess joins it, after both all three (``|w| = 1``).
+    """
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t1 = np.where(wx > 0.0, a / wx, np.inf)
+        t2 = np.where(wy > 0.0, b / wy, np.inf)
+        first_x = t1 <= t2
+        t_a, t_b = np.minimum(t1, t2), np.maximum(t1, t2)
+        wp = np.where(first_x, wx, wy)
+        cp = np.where(first_x, a, b)
+        t0 = np.where(wz > 0.0, d / wz, np.inf)
+        q = wp * wp + wz * wz
+        t1_root = (cp * wp + np.sqrt(np.maximum(cp * cp * wp * wp - q * (cp * cp - d * d), 0.0))) / q
+        lin = a * wx + b * wy
+        t2_root = lin + np.sqrt(np.maximum(lin * lin - (a * a + b * b - d * d), 0.0))
+        f_b = np.where(np.isfinite(t_b), (t_b * wp - cp) ** 2 + (t_b * wz) ** 2, np.inf)
+    return np.where(t0 <= t_a, t0, np.where(f_b >= d * d, t1_root, t2_root))
+
+
 def ray_intervals(
     rect: Rectangle, directions_local: npt.NDArray[np.float64], limits: RegionLimits
 ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
@@ -90,15 +118,8 @@ def ray_intervals(
     quad = wz * wz * k * k - (wx * wx + wy * wy)
     with np.errstate(divide="ignore", invalid="ignore"):
         t_inc = np.where(quad > 0.0, (lin + np.sqrt(lin * lin + quad * r2)) / quad, np.inf)
-    lo = np.zeros(len(directions_local))
-    hi = (limits.d_min_m + a + b) / np.maximum(wz, 1e-9)
-    for _ in range(_BISECTION_STEPS):
-        mid = 0.5 * (lo + hi)
-        near2 = np.maximum(mid * wx - a, 0.0) ** 2 + np.maximum(mid * wy - b, 0.0) ** 2 + (mid * wz) ** 2
-        below = near2 < limits.d_min_m**2
-        lo = np.where(below, mid, lo)
-        hi = np.where(below, hi, mid)
-    t_in = np.maximum(hi, t_inc)
+    t_near = _distance_crossing(wx, wy, wz, a, b, limits.d_min_m)
+    t_in = np.maximum(t_near, t_inc)
     return t_in, t_out
 
 

@@ -18,7 +18,7 @@ from scan_area_planner.config import SensorModel
 from scan_area_planner.occupancy import OccupancyMap
 from scan_area_planner.rectangles import Rectangle
 
-__all__ = ["in_field_of_view", "occluded", "pointing"]
+__all__ = ["in_field_of_view", "occluded", "occluded_targets", "pointing"]
 
 
 def pointing(
@@ -39,10 +39,11 @@ def in_field_of_view(
     points_m: npt.NDArray[np.float64],
     sensor: SensorModel,
 ) -> npt.NDArray[np.bool_]:
-    """Whether all ``points_m`` (K x 3) lie in the FOV of every pointed sensor (M positions)."""
+    """Whether all ``points_m`` (K x 3, or M x K x 3 per position) lie in each pointed FOV."""
     cy, sy = np.cos(yaw_rad)[:, None], np.sin(yaw_rad)[:, None]
     cp, sp = np.cos(pitch_rad)[:, None], np.sin(pitch_rad)[:, None]
-    d = points_m[None, :, :] - positions_m[:, None, :]
+    pts = points_m if points_m.ndim == 3 else points_m[None, :, :]
+    d = pts - positions_m[:, None, :]
     dx, dy, dz = d[..., 0], d[..., 1], d[..., 2]
     forward = cp * (cy * dx + sy * dy) + sp * dz
     left = -sy * dx + cy * dy
@@ -66,14 +67,30 @@ def occluded(
 
     Each segment is cut where it enters the slab ``slab_m`` thick in front of the plane.
     """
-    targets = rect.targets_m
-    m, k = len(positions_m), len(targets)
+    m = len(positions_m)
+    targets = np.broadcast_to(rect.targets_m, (m, 5, 3))
+    normals = np.broadcast_to(rect.normal, (m, 3))
+    return occluded_targets(positions_m, targets, normals, occupancy, slab_m=slab_m)
+
+
+def occluded_targets(
+    positions_m: npt.NDArray[np.float64],
+    targets_m: npt.NDArray[np.float64],
+    normals: npt.NDArray[np.float64],
+    occupancy: OccupancyMap,
+    *,
+    slab_m: float,
+) -> npt.NDArray[np.bool_]:
+    """Per position (M x 3): is a segment to one of its targets (M x K x 3) blocked?
+
+    ``normals`` (M x 3) are the target planes' open-side normals that place the slab.
+    """
+    m, k = targets_m.shape[:2]
     if m == 0:
         return np.zeros(0, dtype=bool)
     starts = np.repeat(positions_m, k, axis=0)
-    ends = np.tile(targets, (m, 1))
-    height = (starts - ends) @ rect.normal
+    ends = targets_m.reshape(-1, 3)
+    height = np.einsum("ij,ij->i", starts - ends, np.repeat(normals, k, axis=0))
     keep = np.clip(1.0 - slab_m / np.maximum(height, 1e-9), 0.0, 1.0)
     cut_ends = starts + (ends - starts) * keep[:, None]
-    blocked = occupancy.blocked(starts, cut_ends)
-    return blocked.reshape(m, k).any(axis=1)
+    return occupancy.blocked(starts, cut_ends).reshape(m, k).any(axis=1)
