@@ -61,6 +61,7 @@ class GraphSettings:
     sitl_args: tuple[str, ...] = ()
     mavlink_port: int = SITL_PORT
     sitl_port: int = SITL_LOCAL_PORT
+    auto_start: bool = False
 
     def __post_init__(self) -> None:
         if self.speed_factor <= 0:
@@ -84,7 +85,8 @@ def graph_nodes(settings: GraphSettings, *, include: Sequence[str] | None = None
         "trajectory": NodeSpec("trajectory", "trajectory_node", {"start_m": spawn_m}),
         "mavlink_bridge": NodeSpec(
             "mavlink_bridge", "mavlink_bridge_node",
-            {"connection": settings.connection or f"udpin:0.0.0.0:{settings.mavlink_port}", "origin_map_m": spawn_m},
+            {"connection": settings.connection or f"udpin:0.0.0.0:{settings.mavlink_port}", "origin_map_m": spawn_m,
+             "auto_start": settings.auto_start},
         ),
     }
     if settings.connection is None and settings.mesh is not None:
@@ -117,6 +119,8 @@ class LaunchCommand:
         parser.add_argument("--speed-factor", type=float, default=1.0, help="SITL speed factor")
         parser.add_argument("--connect", help="MAVLink URL of a real autopilot or PX4 SITL (no built-in SITL)")
         parser.add_argument("--record", type=Path, help="record the flight to this MCAP folder")
+        parser.add_argument("--auto-start", action="store_true", help="fly as soon as the trajectory is ready "
+                            "(otherwise call the uav/start service)")
         parser.add_argument("--params", type=Path, help="parameter YAML (default ros2_ws/params/holefill.yaml)")
         parser.add_argument("--domain-id", type=int, default=int(os.environ.get("ROS_DOMAIN_ID", "0")))
         parser.add_argument("--log-dir", type=Path, default=Path("holefill_logs"), help="one log file per node")
@@ -129,7 +133,7 @@ class LaunchCommand:
             settings = GraphSettings(
                 cloud=args.cloud.resolve(), mesh=args.mesh.resolve() if args.mesh else None, spawn_m=args.spawn,
                 speed_factor=args.speed_factor, connection=args.connect,
-                record=args.record.resolve() if args.record else None,
+                record=args.record.resolve() if args.record else None, auto_start=args.auto_start,
             )
         except ValueError as exc:
             raise GraphError(str(exc)) from None
