@@ -5,7 +5,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import trimesh
-
 from uav_sim_bridge.errors import SimError
 from uav_sim_bridge.raycast import MeshRaycaster
 

@@ -40,7 +40,7 @@ class MeshRaycaster:
         if int(faces.max()) >= len(vertices_m):
             raise SimError("mesh triangles index vertices that do not exist")
         self._scene = o3d.t.geometry.RaycastingScene()
-        self._scene.add_triangles(o3d.core.Tensor(vertices_m), o3d.core.Tensor(faces))
+        self._scene.add_triangles(o3d.core.Tensor.from_numpy(vertices_m), o3d.core.Tensor.from_numpy(faces))
         self.triangle_count = len(faces)
 
     def cast(
@@ -56,7 +56,7 @@ class MeshRaycaster:
             o = np.broadcast_to(o, d.shape)
         if o.shape != d.shape:
             raise SimError(f"{len(o)} ray origins for {len(d)} directions")
-        rays = o3d.core.Tensor(np.ascontiguousarray(np.hstack([o, d])))
+        rays = o3d.core.Tensor.from_numpy(np.ascontiguousarray(np.hstack([o, d])))
         answer = self._scene.cast_rays(rays)
         distance = answer["t_hit"].numpy().astype(np.float64)
         distance[distance > max_range_m] = np.inf
@@ -70,7 +70,7 @@ class MeshRaycaster:
     def distance(self, points: npt.ArrayLike) -> npt.NDArray[np.float64]:
         """Unsigned distance in metres from each point (N x 3) to the nearest triangle."""
         q = np.ascontiguousarray(np.asarray(points, dtype=np.float32).reshape(-1, 3))
-        return self._scene.compute_distance(o3d.core.Tensor(q)).numpy().astype(np.float64)
+        return self._scene.compute_distance(o3d.core.Tensor.from_numpy(q)).numpy().astype(np.float64)
 
     def visible(
         self,

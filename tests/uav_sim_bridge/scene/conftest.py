@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from uav_sim_bridge.scene.geometry import Material, MeshBuilder
 
 #: The box room [0, 10] x [0, 10] x [0, 3] m and its square pillar [4.7, 5.3]^2, floor to ceiling.

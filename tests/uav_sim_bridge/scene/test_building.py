@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from uav_sim_bridge.raycast import MeshRaycaster
 from uav_sim_bridge.scene.building import KINDS, build_building, plan_building
 from uav_sim_bridge.scene.errors import SceneError
@@ -53,7 +52,7 @@ def test_spawn_is_on_the_floor_with_room_to_take_off() -> None:
     building = build_building(plan_building("church", 0))
     caster = MeshRaycaster(building.vertices_m, building.triangles)
     assert building.spawn_m[2] == pytest.approx(0.0)
-    above = building.spawn_m + [0.0, 0.0, 1.0]
+    above = building.spawn_m + np.array([0.0, 0.0, 1.0])
     assert caster.distance(above[None, :])[0] > 0.9  # nothing but the floor within 0.9 m
 
 

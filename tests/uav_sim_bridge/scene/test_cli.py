@@ -7,7 +7,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from holefill.cli import main
 from holefill.cloud_io import read_cloud
 from uav_sim_bridge.scene.building import build_building, plan_building

@@ -7,7 +7,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 import trimesh
-
 from uav_sim_bridge.scene.errors import SceneError
 from uav_sim_bridge.scene.mesh_io import collada_unit_m, load_mesh, write_mesh_ply
 

@@ -7,7 +7,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from uav_sim_bridge.scene.errors import SceneError
 from uav_sim_bridge.scene.scoring import load_loops, score_holes
 from uav_sim_bridge.scene.truth import Hole, Truth

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from uav_sim_bridge.raycast import MeshRaycaster
 from uav_sim_bridge.scene.errors import SceneError
 from uav_sim_bridge.scene.survey import ScannerConfig, check_stations, simulate_survey, thin_to_spacing

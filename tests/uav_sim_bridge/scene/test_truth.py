@@ -6,7 +6,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from uav_sim_bridge.scene.errors import SceneError
 from uav_sim_bridge.scene.survey import ScannerConfig
 from uav_sim_bridge.scene.truth import Truth, TruthConfig, compute_truth, sample_surface
@@ -122,7 +121,7 @@ def test_save_load_round_trip_is_byte_reproducible(pillar_room, tmp_path: Path) 
 
 
 def test_loading_a_missing_truth_is_a_clear_error(tmp_path: Path) -> None:
-    with pytest.raises(SceneError, match="truth.npz"):
+    with pytest.raises(SceneError, match=r"truth\.npz"):
         Truth.load(tmp_path)
 
 

@@ -7,6 +7,7 @@ The nave runs along +x from the west wall at ``x = 0``; its axis is ``y = 0``; t
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import asdict, dataclass
 
 import numpy as np
@@ -73,7 +74,7 @@ class BuildingPlan:
             return np.zeros(0)
         start = self.gallery_depth_m + self.bay_m * 0.75
         count = int(np.floor((self.nave_length_m - 1.0 - start) / self.bay_m)) + 1
-        return start + self.bay_m * np.arange(max(count, 0))
+        return np.asarray(start + self.bay_m * np.arange(max(count, 0)), dtype=np.float64)
 
     def vault_profile(self, y: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
         """Height of the nave ceiling over ``y`` (|y| <= half nave width)."""
@@ -288,7 +289,7 @@ def _nave_cornices(mb: MeshBuilder, plan: BuildingPlan) -> None:
     for s in (1.0, -1.0):
         wall = s * half_nave
         front = s * (half_nave - c)
-        for x0, x1 in zip(cuts[0::2], cuts[1::2]):
+        for x0, x1 in zip(cuts[0::2], cuts[1::2], strict=True):
             if x1 - x0 < 0.2:
                 continue
             lo = (x0, min(wall, front), spring - 0.35)
@@ -312,10 +313,16 @@ def _apse_cornice(mb: MeshBuilder, plan: BuildingPlan, r: float) -> None:
         inner = np.column_stack([length + (r - c) * np.cos(theta), (r - c) * np.sin(theta), np.full(33, z)])
         verts = np.vstack([outer, inner])
         faces = [[i, i + 1, 33 + i + 1] for i in range(32)] + [[i, 33 + i + 1, 33 + i] for i in range(32)]
-        direction = np.array([0.0, 0.0, nz])
-        mb.add(verts, faces, Material.STONE, lambda cc, d=direction: np.broadcast_to(d, cc.shape))
+        mb.add(verts, faces, Material.STONE, _constant_facing(np.array([0.0, 0.0, nz])))
     for yy in (-1.0, 1.0):
         mb.rect((length, yy * r, spring - 0.35), (0, -yy * c, 0), (0, 0, 0.35), (-1, 0, 0), Material.STONE)
+
+
+def _constant_facing(direction: npt.NDArray[np.float64]) -> Callable[[npt.NDArray[np.float64]], npt.NDArray[np.float64]]:
+    def facing(centroids: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+        return np.broadcast_to(direction, centroids.shape)
+
+    return facing
 
 
 def _gallery(mb: MeshBuilder, plan: BuildingPlan) -> None:
@@ -373,4 +380,4 @@ def _furnish(mb: MeshBuilder, plan: BuildingPlan) -> npt.NDArray[np.float64]:
                 stations.append([x, side * (y_aisle + rng.uniform(-0.3, 0.3)), z])
     if plan.gallery_depth_m > 0:
         stations.append([plan.gallery_depth_m * 0.45, 0.0, plan.gallery_height_m + 0.3 + z])
-    return np.round(np.array(stations, dtype=np.float64), 3)
+    return np.asarray(np.round(np.array(stations, dtype=np.float64), 3), dtype=np.float64)

@@ -7,10 +7,10 @@ import sys
 from pathlib import Path
 
 import numpy as np
-
 from holefill.errors import ConfigError
 from holefill.params import load_config
 from holefill.progress import Progress
+
 from uav_sim_bridge.scene.building import KINDS
 from uav_sim_bridge.scene.errors import SceneError
 from uav_sim_bridge.scene.pipeline import SceneConfig, build_scene, kind_defaults, write_scene

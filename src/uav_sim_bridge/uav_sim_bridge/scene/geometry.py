@@ -7,11 +7,12 @@ the shell, outward for solids), which the truth's interior test relies on.
 from __future__ import annotations
 
 from collections.abc import Callable, Iterable, Sequence
+from itertools import pairwise
 
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["MeshBuilder", "Material", "ALBEDO"]
+__all__ = ["ALBEDO", "Material", "MeshBuilder"]
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -64,10 +65,10 @@ class MeshBuilder:
 
     def rect(
         self,
-        origin: Sequence[float],
-        u: Sequence[float],
-        v: Sequence[float],
-        normal: Sequence[float],
+        origin: npt.ArrayLike,
+        u: npt.ArrayLike,
+        v: npt.ArrayLike,
+        normal: npt.ArrayLike,
         material: int,
         openings: Iterable[tuple[float, float, float, float]] = (),
     ) -> None:
@@ -80,8 +81,8 @@ class MeshBuilder:
         s_cuts = sorted({0.0, 1.0, *(c for h in holes for c in h[:2])})
         t_cuts = sorted({0.0, 1.0, *(c for h in holes for c in h[2:])})
         verts: list[FloatArray] = []
-        for s0, s1 in zip(s_cuts[:-1], s_cuts[1:]):
-            for t0, t1 in zip(t_cuts[:-1], t_cuts[1:]):
+        for s0, s1 in pairwise(s_cuts):
+            for t0, t1 in pairwise(t_cuts):
                 sm, tm = (s0 + s1) / 2, (t0 + t1) / 2
                 if any(h[0] < sm < h[1] and h[2] < tm < h[3] for h in holes):
                     continue
@@ -91,7 +92,7 @@ class MeshBuilder:
             return
         n_cells = len(verts) // 4
         base = 4 * np.arange(n_cells)[:, None]
-        faces = np.vstack([base + [0, 1, 2], base + [0, 2, 3]])
+        faces = np.vstack([base + np.array([0, 1, 2]), base + np.array([0, 2, 3])])
         direction = np.asarray(normal, dtype=np.float64)
         self.add(np.array(verts), faces, material, lambda c: np.broadcast_to(direction, c.shape))
 

@@ -14,15 +14,21 @@ from typing import Any
 
 import numpy as np
 import numpy.typing as npt
-
 from holefill.cloud_io import write_ply
 from holefill.progress import Progress
+
 from uav_sim_bridge.raycast import MeshRaycaster
 from uav_sim_bridge.scene.building import KINDS, build_building, plan_building
 from uav_sim_bridge.scene.errors import SceneError
 from uav_sim_bridge.scene.geometry import ALBEDO
 from uav_sim_bridge.scene.mesh_io import load_mesh, write_mesh_ply
-from uav_sim_bridge.scene.survey import ScannerConfig, Survey, check_stations, fibonacci_directions, simulate_survey
+from uav_sim_bridge.scene.survey import (
+    ScannerConfig,
+    Survey,
+    check_stations,
+    fibonacci_directions,
+    simulate_survey,
+)
 from uav_sim_bridge.scene.truth import Truth, TruthConfig, compute_truth
 
 __all__ = ["Scene", "SceneConfig", "auto_stations", "build_scene", "kind_defaults", "normals_consistent", "write_scene"]
@@ -82,9 +88,9 @@ class Scene:
             "bounds": [np.round(lo, 6).tolist(), np.round(hi, 6).tolist()],
             "stations": np.round(self.stations_m, 6).tolist(),
             "spawn": np.round(self.spawn_m, 6).tolist(),
-            "cloud_points": int(len(self.survey.points_m)),
+            "cloud_points": len(self.survey.points_m),
             "rays_cast": int(self.survey.rays_cast),
-            "triangles": int(len(self.triangles)),
+            "triangles": len(self.triangles),
             "holes": len(self.truth.holes),
             "holes_0p01_to_5_m2": int(np.sum((a >= 0.01) & (a <= 5.0))),
             "reachable_holes": int(sum(h.reachable for h in self.truth.holes)),

@@ -129,7 +129,7 @@ def score_holes(
     for h in eligible:
         boundary = truth.hole_boundary(h.id)
         best, best_cov = -1, 0.0
-        for k, tree in zip(loop_index, loop_trees):
+        for k, tree in zip(loop_index, loop_trees, strict=True):
             d, _ = tree.query(boundary, k=1, distance_upper_bound=tolerance_m)
             cov = float(np.mean(np.isfinite(d)))
             if cov > best_cov:

@@ -89,7 +89,7 @@ def check_stations(
     gap = raycaster.distance(stations)
     probe = fibonacci_directions(256)
     level = np.abs(probe[:, 2]) < 0.5
-    for k, (s, g) in enumerate(zip(stations, gap)):
+    for k, (s, g) in enumerate(zip(stations, gap, strict=True)):
         where = f"station {k} at ({s[0]:.2f}, {s[1]:.2f}, {s[2]:.2f})"
         if g < clearance_m:
             raise SceneError(f"{where} is {g:.3f} m from a surface (needs {clearance_m} m): it is inside a wall")
@@ -105,7 +105,7 @@ def check_stations(
 
 def _scan_directions(cfg: ScannerConfig) -> FloatArray:
     step = np.deg2rad(cfg.angular_step_deg)
-    n_az = int(round(2 * np.pi / step))
+    n_az = round(float(2 * np.pi / step))
     az = np.arange(n_az) * (2 * np.pi / n_az)
     el_lo, el_hi = np.deg2rad(cfg.min_elevation_deg), np.deg2rad(cfg.max_elevation_deg)
     el = el_lo + step * (np.arange(int(np.floor((el_hi - el_lo) / step)) + 1))

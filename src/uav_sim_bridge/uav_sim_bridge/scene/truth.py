@@ -412,10 +412,10 @@ def compute_truth(
         "interior_area_m2": float(samples.area_m2[unseen_idx[interior]].sum()),
         "unseen_area_m2": float(sarea.sum()),
         "reachable_unseen_area_m2": float((sarea * reach).sum()),
-        "sample_count": int(len(samples.points_m)),
+        "sample_count": len(samples.points_m),
         "hole_count": len(holes),
         "reachable_hole_count": int(sum(h.reachable for h in holes)),
-        "free_voxels": int(len(free_m)),
+        "free_voxels": len(free_m),
         "interior_test": bool(interior_test),
         "config": asdict(cfg),
     }
