@@ -144,3 +144,14 @@ def test_thesis_mode_keeps_the_samples_behind_a_pillar(room_factory, pillar_fact
     (cluster,) = plan.clusters
     assert sum(plan.rejected.values()) == 0
     assert any(_xy_distance_to_segment(np.array([8.6, 3.75]), p, cluster.target_m) < 0.25 for p in cluster.positions_m)
+
+
+def test_floor_hole_a_level_lidar_cannot_frame_whole_is_halved_until_it_can(room_factory):
+    # 1.6 m square floor gap: no level 90 deg LiDAR pose within 3 m frames it at >= 30 deg incidence
+    room = room_factory(gaps=(((4.0, 3.0, 0.0), (5.6, 4.6, 0.0)),))
+    plan = plan_scan_areas(_holes(room), room.points_m, LIDAR, PARAMS)
+    assert plan.planes[0].planes[0].normal == pytest.approx([0.0, 0.0, 1.0], abs=1e-6)
+    assert len(plan.clusters) >= 4
+    assert all(2 * c.rectangle.half_width_m <= 0.8 + 1e-9 for c in plan.clusters)
+    covered = sum(4 * r.rectangle.half_width_m * r.rectangle.half_height_m for r in plan.rectangles)
+    assert covered == pytest.approx(1.6 * 1.6)
