@@ -80,7 +80,7 @@ def bench_planning(scene: Path, time_limit_s: float) -> dict[str, Any]:
     timings["roadmap_s"] = time.perf_counter() - t
     spawn = np.asarray(json.loads((scene / "scene.json").read_text())["spawn"], dtype=np.float64)
     traj_cfg = TrajectoryConfig()
-    takeoff = grid.nearest_free(spawn + [0.0, 0.0, traj_cfg.takeoff_height_m])
+    takeoff = grid.nearest_free(spawn + np.array([0.0, 0.0, traj_cfg.takeoff_height_m]))
     areas = json.loads((scene / "areas.json").read_text())
     points, yaws, clusters = [takeoff], [0.0], [np.array([0])]
     dropped_viewpoints = dropped_clusters = 0
@@ -195,7 +195,9 @@ _PUBLISHER = textwrap.dedent(
             print(json.dumps({"sent": sent, "t": time.monotonic() - t0}), flush=True)
     elapsed = time.monotonic() - t0
     print(json.dumps({"sent": sent, "t": elapsed, "done": True, "bytes_per_msg": len(msg.data)}), flush=True)
-    time.sleep(2.0)
+    from rclpy.duration import Duration
+    pub.wait_for_all_acked(Duration(seconds=60))
+    time.sleep(1.0)
     node.destroy_node()
     rclpy.shutdown()
     """
@@ -207,6 +209,19 @@ def _recorder(out: Path, env: dict[str, str]) -> subprocess.Popen[bytes]:
     cmd = [sys.executable, "-c", code, "--ros-args", "-p", f"output:={out}",
            "-p", "topics:=['uav/lidar/points=sensor_msgs/msg/PointCloud2']", "-p", "chunk_period_s:=1.0"]
     return subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+
+
+def _wait_until_quiet(bag: Path, quiet_s: float = 3.0, timeout_s: float = 120.0) -> None:
+    """Wait until the bag's files stop growing (the recorder has drained its queue)."""
+    deadline = time.monotonic() + timeout_s
+    size, since = -1, time.monotonic()
+    while time.monotonic() < deadline:
+        now = sum(p.stat().st_size for p in bag.iterdir()) if bag.is_dir() else 0
+        if now != size:
+            size, since = now, time.monotonic()
+        elif time.monotonic() - since >= quiet_s:
+            return
+        time.sleep(0.2)
 
 
 def bench_recording(speed_factor: float, minutes: float, kill_after_s: float) -> dict[str, Any]:
@@ -227,7 +242,7 @@ def bench_recording(speed_factor: float, minutes: float, kill_after_s: float) ->
     pub = subprocess.run([sys.executable, "-c", _PUBLISHER, str(rate_hz), str(count)], env=env,
                          capture_output=True, text=True, check=True)
     last = json.loads(pub.stdout.strip().splitlines()[-1])
-    time.sleep(3.0)
+    _wait_until_quiet(bag)
     rec.send_signal(signal.SIGINT)
     rec.wait(timeout=60)
     recorded = recording_topics(bag)[0].count

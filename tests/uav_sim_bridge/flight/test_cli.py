@@ -10,11 +10,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from rclpy.serialization import serialize_message
-from std_msgs.msg import String
-
 from holefill.qos import STATE_QOS
 from holefill.testing import RosProbe, ros_environment
+from rclpy.serialization import serialize_message
+from std_msgs.msg import String
 from uav_sim_bridge.flight.qgc_plan import read_plan
 from uav_sim_bridge.flight.recorder import ScanRecorder
 from uav_sim_bridge.flight.replay import recording_topics

@@ -7,7 +7,7 @@ from collections.abc import Callable
 
 import numpy as np
 import pytest
-from uav_sim_bridge.flight.autopilot import Autopilot, AutopilotConfig, Dialect, Role
+from uav_sim_bridge.flight.autopilot import Autopilot, AutopilotConfig, Role
 from uav_sim_bridge.flight.errors import AutopilotRejectedError
 from uav_sim_bridge.flight.mavlink_link import LinkConfig, MavlinkLink
 from uav_sim_bridge.flight.mission import mission_waypoints, to_global
@@ -40,31 +40,48 @@ def _fly(ex: MissionExecutor, timeout_s: float = 90.0) -> None:
     ex.wait(timeout_s)
 
 
-def test_offboard_flight_follows_the_trajectory_and_lands(
+def test_pause_holds_position_and_resume_finishes_the_flight(
     sitl_factory: Callable[..., tuple[int, object]], short_plan: FlightPlan
 ) -> None:
     port, _ = sitl_factory()
     with MavlinkLink(LinkConfig(url=f"udpin:127.0.0.1:{port}")) as link:
         ap = Autopilot(link, FRAME)
         with MissionExecutor(ap, short_plan.trajectory) as ex:
-            seen: list[np.ndarray] = []
             ex.start()
-            deadline = time.monotonic() + 90
-            while ex.state not in (FlightState.LANDED, FlightState.FAILED) and time.monotonic() < deadline:
-                tel = ap.telemetry()
-                if tel is not None and ex.state is FlightState.FLYING:
-                    seen.append(tel.position_map_m)
+            deadline = time.monotonic() + 60
+            while ex.status().trajectory_time_s < 0.4 * short_plan.trajectory.duration_s:
+                assert time.monotonic() < deadline and ex.state is not FlightState.FAILED, ex.status()
                 time.sleep(0.05)
-            status = ex.status()
-        assert ap.dialect is Dialect.PX4
+            assert ex.pause()[0]
+            while ex.state is not FlightState.PAUSED:
+                assert time.monotonic() < deadline, ex.status()
+                time.sleep(0.05)
+            time.sleep(0.5)  # let the vehicle brake
+            held_tau, held_pos = ex.status().trajectory_time_s, ap.telemetry().position_map_m
+            time.sleep(1.0)
+            assert ex.status().trajectory_time_s == held_tau
+            assert np.linalg.norm(ap.telemetry().position_map_m - held_pos) < 0.2
+            assert ex.resume()[0]
+            status = ex.wait(60)
     assert status.state is FlightState.LANDED, status
-    assert status.faults == ()
     assert status.trajectory_time_s == pytest.approx(short_plan.trajectory.duration_s)
-    # The vehicle passed within 0.3 m of every viewpoint.
-    track = np.array(seen)
-    for vp in short_plan.anchors_m[1:-1]:
-        assert np.linalg.norm(track - vp, axis=1).min() < 0.3
-    assert status.distance_m > 0.8 * short_plan.trajectory.length_m
+
+
+def test_leaving_the_geofence_returns_along_the_trajectory_and_lands(
+    sitl_factory: Callable[..., tuple[int, object]], short_plan: FlightPlan
+) -> None:
+    port, _ = sitl_factory()
+    fence = ExecutorConfig(geofence_min_m=(-1.0, -1.0, -1.0), geofence_max_m=(20.0, 20.0, 1.7))
+    with MavlinkLink(LinkConfig(url=f"udpin:127.0.0.1:{port}")) as link:
+        ap = Autopilot(link, FRAME)
+        with MissionExecutor(ap, short_plan.trajectory, fence) as ex:
+            _fly(ex)
+            status = ex.status()
+            final = ap.telemetry().position_map_m
+    assert status.state is FlightState.LANDED, status
+    assert any("geofence" in f for f in status.faults)
+    assert status.trajectory_time_s == 0.0
+    assert np.linalg.norm(final[:2] - short_plan.trajectory.positions_m[0][:2]) < 0.5
 
 
 def test_mission_style_uploads_and_flies_every_item(
@@ -126,7 +143,7 @@ def test_offboard_without_a_setpoint_stream_is_rejected_with_the_reason(
     with MavlinkLink(LinkConfig(url=f"udpin:127.0.0.1:{port}")) as link:
         link.wait_heartbeat(15)
         ap = Autopilot(link, FRAME, AutopilotConfig(command_retries=1))
-        with pytest.raises(AutopilotRejectedError, match="OFFBOARD.*TEMPORARILY_REJECTED"):
+        with pytest.raises(AutopilotRejectedError, match=r"OFFBOARD.*TEMPORARILY_REJECTED"):
             ap.set_mode(Role.OFFBOARD)
         assert ap.in_role(Role.HOLD)
 

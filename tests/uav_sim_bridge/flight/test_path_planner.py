@@ -45,7 +45,9 @@ def test_cost_matrix_is_euclidean_where_visible_and_the_path_length_otherwise(
     assert np.allclose(np.diag(cost), 0.0)
     assert cost[0, 2] == pytest.approx(np.linalg.norm(pts[0] - pts[2]))
     assert cost[0, 1] > np.linalg.norm(pts[0] - pts[1]) + 1.0
-    assert cost[0, 1] == pytest.approx(room_planner.plan(pts[0], pts[1]).length_m, rel=0.02)
+    # The matrix pulls the roadmap chain once; the flown leg is pulled again on a finer polyline.
+    flown = room_planner.plan(pts[0], pts[1]).length_m
+    assert flown - 1e-9 <= cost[0, 1] <= 1.06 * flown
 
 
 def test_cost_matrix_marks_blocked_points_unreachable(room_grid: OccupancyGrid) -> None:

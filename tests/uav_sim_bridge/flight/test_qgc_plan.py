@@ -32,7 +32,7 @@ def test_plan_round_trips_with_takeoff_waypoints_and_land(room_planner: PathPlan
     assert len(vp) == 2
     # The first viewpoint, [8, 1.5, 1.2] in map, is 7 m east and 0.5 m north of the spawn.
     lat, lon = vp[0]["params"][4], vp[0]["params"][5]
-    north, east, down = HOME.geodetic_to_ned(lat, lon, HOME.alt_m)
+    north, east, _ = HOME.geodetic_to_ned(lat, lon, HOME.alt_m)
     assert north == pytest.approx(0.5, abs=0.01) and east == pytest.approx(7.0, abs=0.01)
     assert vp[0]["params"][6] == pytest.approx(1.2)
     assert math.isclose(vp[0]["params"][3], 90.0, abs_tol=0.01)  # ENU yaw 0 (east) is NED 90 deg

@@ -305,9 +305,17 @@ class Autopilot:
 
     # -- missions -------------------------------------------------------------------------------
     def upload_mission(self, waypoints: Sequence[GlobalWaypoint]) -> int:
-        """Upload NAV_WAYPOINT items (global, relative altitude); return how many requests were resent."""
+        """Upload NAV_WAYPOINT items (global, relative altitude); return how many times we resent.
+
+        Answers MISSION_REQUEST_INT with MISSION_ITEM_INT and MISSION_REQUEST with MISSION_ITEM;
+        when neither a request nor the ACK arrives within ``mission_item_timeout_s`` the last
+        message (MISSION_COUNT or the last item) is sent again, up to ``mission_retries`` times.
+        """
         if not waypoints:
             raise MissionUploadError("cannot upload an empty mission")
+        if self.dialect is Dialect.ARDUPILOT:
+            # ArduPilot keeps item 0 for home and overwrites it: send a placeholder there.
+            waypoints = [waypoints[0], *waypoints]
         count = len(waypoints)
         tsys, tcomp = self.link.target_system, self.link.target_component
         mtype = mavlink.MAV_MISSION_TYPE_MISSION

@@ -355,7 +355,6 @@ class MissionExecutor:
             time.sleep(0.05)
 
     def _follow(self) -> None:
-        ap = self.autopilot
         period = 1.0 / self.config.setpoint_rate_hz
         duration = self.trajectory.duration_s
         returning = False
@@ -472,7 +471,7 @@ class MissionExecutor:
             if time.monotonic() > deadline:
                 raise FlightError("take-off did not reach the first waypoint's height")
             time.sleep(0.05)
-        last = len(items) - 1
+        last = len(items) - 1 + (1 if ap.dialect is Dialect.ARDUPILOT else 0)
         with self.link.subscribe(["MISSION_ITEM_REACHED"]) as reached:
             ap.set_mode(Role.MISSION)
             self._set(FlightState.FLYING, "flying the mission")

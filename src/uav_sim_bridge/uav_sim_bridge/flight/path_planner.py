@@ -33,6 +33,7 @@ class PlannerConfig:
     connect_radius_m: float = 1.6
     shorten_costs: bool = True
     shorten_max_points: int = 1500
+    refine_passes: int = 2
     unreachable_cost_m: float = 1.0e6
     batch_size: int = 256
 
@@ -48,6 +49,8 @@ class PlannerConfig:
             raise ValueError(f"unreachable_cost_m must be > 0, got {self.unreachable_cost_m}")
         if self.shorten_max_points < 0:
             raise ValueError(f"shorten_max_points must be >= 0, got {self.shorten_max_points}")
+        if self.refine_passes < 0:
+            raise ValueError(f"refine_passes must be >= 0, got {self.refine_passes}")
         if self.batch_size < 1:
             raise ValueError(f"batch_size must be >= 1, got {self.batch_size}")
 
@@ -121,6 +124,15 @@ def _shortened_lengths(
             total += np.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
         out[t] = total
     return out
+
+
+def _densify(points: npt.NDArray[np.float64], spacing_m: float) -> npt.NDArray[np.float64]:
+    """The polyline with extra points every ``spacing_m`` along each segment."""
+    out = [points[:1]]
+    for a, b in zip(points[:-1], points[1:], strict=True):
+        n = max(1, int(np.ceil(np.linalg.norm(b - a) / spacing_m)))
+        out.append(a + np.linspace(0.0, 1.0, n + 1)[1:, None] * (b - a))
+    return np.vstack(out)
 
 
 class PathPlanner:
@@ -201,9 +213,13 @@ class PathPlanner:
             raise PlanningError(
                 f"no collision-free path from {np.round(a, 3).tolist()} to {np.round(b, 3).tolist()}"
             )
+        inv_res = 1.0 / self.grid.resolution_m
         pts = coords[chain]
-        keep = _pull(self.grid.blocked, self.grid.origin_m, 1.0 / self.grid.resolution_m, pts)
-        pts = pts[keep]
+        pts = pts[_pull(self.grid.blocked, self.grid.origin_m, inv_res, pts)]
+        # Pulling the densified result again lets corners slide along the obstacles' clearance.
+        for _ in range(self.config.refine_passes):
+            dense = _densify(pts, self.grid.resolution_m)
+            pts = dense[_pull(self.grid.blocked, self.grid.origin_m, inv_res, dense)]
         return PlannedPath(pts, float(np.linalg.norm(np.diff(pts, axis=0), axis=1).sum()))
 
     def pairwise_lengths(self, points_m: npt.ArrayLike) -> npt.NDArray[np.float64]:

@@ -12,6 +12,7 @@ viewpoint; otherwise the whole tour is one pass-through path.
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -128,7 +129,7 @@ def _unwrap_from(start: float, target: float) -> float:
 
 def _densify(points: npt.NDArray[np.float64], spacing_m: float) -> npt.NDArray[np.float64]:
     out = [points[:1]]
-    for a, b in zip(points[:-1], points[1:], strict=True):
+    for a, b in itertools.pairwise(points):
         n = max(1, int(np.ceil(np.linalg.norm(b - a) / spacing_m)))
         t = np.linspace(0.0, 1.0, n + 1)[1:, None]
         out.append(a + t * (b - a))
@@ -282,7 +283,7 @@ def plan_flight(
         anchor_yaws.append(anchor_yaws[-1])
     anchors_m = np.vstack(anchors)
     anchor_yaws_rad = np.asarray(anchor_yaws)
-    legs = tuple(planner.plan(a, b) for a, b in zip(anchors_m[:-1], anchors_m[1:], strict=True))
+    legs = tuple(planner.plan(a, b) for a, b in itertools.pairwise(anchors_m))
 
     parts: list[Trajectory] = []
     t = 0.0
