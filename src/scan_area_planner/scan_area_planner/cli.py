@@ -16,9 +16,9 @@ from holefill.progress import Progress
 
 from scan_area_planner.areas_json import read_holes, write_areas
 from scan_area_planner.config import PlannerConfig, SensorModel
-from scan_area_planner.pipeline import plan_scan_areas
+from scan_area_planner.pipeline import Infeasible, ScanPlan, plan_scan_areas
 
-__all__ = ["PlanCommand", "load_settings"]
+__all__ = ["PlanCommand", "infeasible_summary", "load_settings"]
 
 SENSOR_PRESETS = {"ouster_os0_64": SensorModel.ouster_os0_64, "camera": SensorModel.camera}
 
@@ -98,6 +98,26 @@ class PlanCommand:
         )
         if non_planar:
             print(f"non-planar holes split into several planes: {non_planar}")
-        for f in plan.infeasible:
-            print(f"infeasible hole {f.hole_id}: {f.reason}")
+        for line in infeasible_summary(plan):
+            print(line)
         return 0
+
+
+def infeasible_summary(plan: ScanPlan) -> list[str]:
+    """One line per hole with unscannable parts: whole hole or how many of its rectangles."""
+    lines = []
+    covered = {c.hole_id for c in plan.clusters}
+    by_hole: dict[int, list[Infeasible]] = {}
+    for f in plan.infeasible:
+        by_hole.setdefault(f.hole_id, []).append(f)
+    for hole_id, items in by_hole.items():
+        parts = [f for f in items if f.rectangle is not None]
+        whole = [f for f in items if f.rectangle is None]
+        first = (parts or whole)[0].reason
+        total = sum(1 for r in plan.rectangles if r.hole_id == hole_id)
+        if hole_id in covered:
+            lines.append(f"hole {hole_id}: {len(parts)} of {total} rectangles unscannable (first: {first})")
+        else:
+            detail = f" ({len(parts)} rectangles; first: {first})" if parts else f": {first}"
+            lines.append(f"infeasible hole {hole_id}: no viewpoint can scan it{detail}")
+    return lines
