@@ -17,9 +17,10 @@ gtsp_solver:
 trajectory:
   ros__parameters:
     # Flight clearance below the planner's viewpoint clearance (scan_area_planner clearance_m
-    # 0.5 m): every planned viewpoint is then outside the inflated grid despite the 0.2 m cells.
+    # 0.5 m): the grid blocks cells within clearance + half a cell diagonal (0.37 m here), so
+    # every planned viewpoint is outside it; the SITL's collision radius is 0.2 m.
     grid:
-      clearance_m: 0.3
+      clearance_m: 0.2
 mavlink_bridge:
   ros__parameters:
     connection: "udpin:0.0.0.0:14540"
