@@ -80,3 +80,20 @@ def test_unknown_setting_exits_2(tmp_path: Path, capsys: pytest.CaptureFixture[s
     code = main(["scene", "--kind", "chapel", "--set", "scanner.beam_deg=1", "--out", str(tmp_path / "o"), "--quiet"])
     assert code == 2
     assert "beam_deg" in capsys.readouterr().err
+
+
+def test_a_loaded_mesh_gets_automatic_stations_on_its_floor(tmp_path: Path) -> None:
+    from .conftest import pillar_room_mesh
+
+    v, f = pillar_room_mesh()
+    write_mesh_ply(tmp_path / "room.ply", v, f)
+    code = main(["scene", "--mesh", str(tmp_path / "room.ply"), "--out", str(tmp_path / "o"), "--quiet",
+                 "--set", "scanner.angular_step_deg=1.0", "--set", "truth.sample_spacing_m=0.08"])
+    assert code == 0
+    meta = json.loads((tmp_path / "o" / "scene.json").read_text())
+    stations = np.array(meta["stations"])
+    assert meta["kind"] == "mesh" and len(stations) >= 2
+    np.testing.assert_allclose(stations[:, 2], 1.5)
+    assert np.all((stations[:, :2] > 0.4) & (stations[:, :2] < 9.6))
+    assert meta["spawn"][2] == pytest.approx(0.0)
+    assert meta["holes"] >= 1

@@ -31,7 +31,9 @@ def render_scene(scene: Scene, path: str | Path, *, max_points: int = 60000) -> 
     colour[~reachable] = (0.0, 0.0, 0.0, 1.0)
     sub = _stride(len(hole_pts), max_points)
     fig = plt.figure(figsize=(16, 10), dpi=100)
-    views = ((0, 1, "plan (x, y)"), (0, 2, "long section (x, z)"))
+    extent = np.ptp(scene.vertices_m, axis=0)
+    long_axis = 0 if extent[0] >= extent[1] else 1
+    views = ((0, 1, "plan (x, y)"), (long_axis, 2, f"long section ({'xy'[long_axis]}, z)"))
     for k, (a, b, title) in enumerate(views):
         ax = fig.add_subplot(2, 2, k + 1)
         ax.scatter(cloud[:, a], cloud[:, b], s=0.05, c="0.7", linewidths=0, rasterized=True)

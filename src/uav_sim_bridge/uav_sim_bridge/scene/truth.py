@@ -262,7 +262,8 @@ def _free_space(samples_m: FloatArray, stations_m: FloatArray, cfg: TruthConfig)
     """Centres of the drone-reachable free voxels (clearance ``drone_radius_m``, linked to a station)."""
     voxel = cfg.voxel_m
     lo = samples_m.min(axis=0) - 2 * voxel
-    shape = np.ceil((samples_m.max(axis=0) + 2 * voxel - lo) / voxel).astype(np.int64) + 1
+    hi = samples_m.max(axis=0) + np.array([2 * voxel, 2 * voxel, 0.0])  # no free space above a roofless model
+    shape = np.floor((hi - lo) / voxel).astype(np.int64) + 1
     occupied = np.zeros(tuple(shape), dtype=bool)
     idx = np.floor((samples_m - lo) / voxel).astype(np.int64)
     occupied[idx[:, 0], idx[:, 1], idx[:, 2]] = True
