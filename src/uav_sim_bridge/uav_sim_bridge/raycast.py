@@ -39,6 +39,7 @@ class MeshRaycaster:
             raise SimError(f"mesh needs M x 3 triangles, got shape {faces.shape}")
         if int(faces.max()) >= len(vertices_m):
             raise SimError("mesh triangles index vertices that do not exist")
+        self._vertices_m, self._faces = vertices_m, faces  # keep the buffers the tensors view alive
         self._scene = o3d.t.geometry.RaycastingScene()
         self._scene.add_triangles(o3d.core.Tensor.from_numpy(vertices_m), o3d.core.Tensor.from_numpy(faces))
         self.triangle_count = len(faces)
