@@ -12,17 +12,22 @@ import logging
 import math
 import signal
 import sys
+import threading
 from collections.abc import Sequence
 from contextlib import ExitStack
 from dataclasses import asdict
 from pathlib import Path
 from types import FrameType
+from typing import TYPE_CHECKING
 
+from uav_sim_bridge.errors import SimError
 from uav_sim_bridge.sitl.errors import SitlError
-from uav_sim_bridge.sitl.lidar import LidarConfig
-from uav_sim_bridge.sitl.mavlink_server import parse_links
-from uav_sim_bridge.sitl.simulator import Sitl, SitlConfig, spawn_from_scene
-from uav_sim_bridge.sitl.vehicle import VehicleConfig
+
+if TYPE_CHECKING:
+    from uav_sim_bridge.sitl.simulator import Sitl, SitlConfig
+
+# The simulator (numpy, Open3D, pymavlink) is imported inside main() after the signal handlers
+# are in place, so a SIGINT/SIGTERM during start-up ends the run cleanly.
 
 __all__ = ["build_parser", "config_from_args", "main"]
 
@@ -71,6 +76,11 @@ def build_parser() -> argparse.ArgumentParser:
 
 def config_from_args(args: argparse.Namespace) -> SitlConfig:
     """A validated :class:`SitlConfig` from parsed arguments (SitlError on bad input)."""
+    from uav_sim_bridge.sitl.lidar import LidarConfig
+    from uav_sim_bridge.sitl.mavlink_server import parse_links
+    from uav_sim_bridge.sitl.simulator import SitlConfig, spawn_from_scene
+    from uav_sim_bridge.sitl.vehicle import VehicleConfig
+
     lat, lon, alt = _floats(args.home, 3, "--home")
     if args.spawn is not None:
         spawn = _floats(args.spawn, 3, "--spawn")
@@ -113,7 +123,21 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(raw)
     logging.basicConfig(level=args.log_level, stream=sys.stderr,
                         format="%(asctime)s %(levelname)s %(name)s: %(message)s")
+    stop = threading.Event()
+    running: list[Sitl] = []
+
+    def _stop(signum: int, _frame: FrameType | None) -> None:
+        _LOG.info("signal %d: stopping", signum)
+        stop.set()
+        for sim in running:
+            sim.stop()
+
+    # installed first, so a signal during start-up (imports, DDS) still ends the run cleanly
+    signal.signal(signal.SIGINT, _stop)
+    signal.signal(signal.SIGTERM, _stop)
     try:
+        from uav_sim_bridge.sitl.simulator import Sitl
+
         config = config_from_args(args)
         with ExitStack() as stack:
             output = None
@@ -121,20 +145,20 @@ def main(argv: Sequence[str] | None = None) -> int:
                 from uav_sim_bridge.sitl.ros_output import RosOutput
 
                 output = stack.enter_context(RosOutput(["uav_sitl", *ros_args]))
+                signal.signal(signal.SIGINT, _stop)  # rclpy.init installs its own handlers
+                signal.signal(signal.SIGTERM, _stop)
+            if stop.is_set():
+                return 0
             sim = stack.enter_context(Sitl(config, output=output))
-
-            def _stop(signum: int, _frame: FrameType | None) -> None:
-                _LOG.info("signal %d: stopping", signum)
-                sim.stop()
-
-            signal.signal(signal.SIGINT, _stop)
-            signal.signal(signal.SIGTERM, _stop)
+            running.append(sim)
             _LOG.info("uav_sitl ready: MAVLink on local UDP ports %s", sim.local_ports)
             while not sim.wait(0.2):
-                if args.duration_s > 0 and sim.sim_time_s >= args.duration_s:
+                if stop.is_set() or (args.duration_s > 0 and sim.sim_time_s >= args.duration_s):
                     sim.stop()
         stats = sim.stats
-    except SitlError as exc:
+    except KeyboardInterrupt:
+        return 0  # a second Ctrl-C during start-up or shutdown
+    except SimError as exc:
         print(f"uav_sitl: error: {exc}", file=sys.stderr)
         return 2
     if args.stats_json:

@@ -65,7 +65,7 @@ class OffboardSetpoint:
         m = msg
 
         def pick(values: tuple[float, float, float], bits: tuple[int, int, int]) -> tuple[float, float, float]:
-            return tuple(_NAN if mask & b else float(v) for v, b in zip(values, bits))  # type: ignore[return-value]
+            return tuple(_NAN if mask & b else float(v) for v, b in zip(values, bits, strict=True))  # type: ignore[return-value]
 
         pos = pick((m.x, m.y, m.z), (_IGNORE_PX, _IGNORE_PY, _IGNORE_PZ))  # type: ignore[attr-defined]
         vel = pick((m.vx, m.vy, m.vz), (_IGNORE_VX, _IGNORE_VY, _IGNORE_VZ))  # type: ignore[attr-defined]
@@ -152,9 +152,9 @@ class Commander:
         if command == mavlink.MAV_CMD_COMPONENT_ARM_DISARM:
             return self._cmd_arm(p)
         if command == mavlink.MAV_CMD_DO_SET_MODE:
-            if not int(round(p[0])) & MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
+            if not round(p[0]) & MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
                 return mavlink.MAV_RESULT_UNSUPPORTED
-            mode = mode_from_numbers(int(round(p[1])), int(round(p[2])))
+            mode = mode_from_numbers(round(p[1]), round(p[2]))
             return self._result(mode is not None and self.set_mode(mode))
         if command == mavlink.MAV_CMD_NAV_TAKEOFF:
             return self._result(self._start_takeoff(p[6]))

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 from pymavlink.dialects.v20 import common as mavlink
 
-__all__ = ["MissionItem", "MissionStore", "MissionTransfer", "SUPPORTED_MISSION_COMMANDS"]
+__all__ = ["SUPPORTED_MISSION_COMMANDS", "MissionItem", "MissionStore", "MissionTransfer"]
 
 _LOG = logging.getLogger("uav_sitl.mission")
 

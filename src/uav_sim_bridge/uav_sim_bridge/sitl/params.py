@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 from uav_sim_bridge.sitl.errors import SitlError
 
-__all__ = ["PARAM_TYPE_INT32", "PARAM_TYPE_REAL32", "ParamSpec", "ParameterSet", "DEFAULT_PARAMS"]
+__all__ = ["DEFAULT_PARAMS", "PARAM_TYPE_INT32", "PARAM_TYPE_REAL32", "ParamSpec", "ParameterSet"]
 
 PARAM_TYPE_INT32 = 6
 PARAM_TYPE_REAL32 = 9

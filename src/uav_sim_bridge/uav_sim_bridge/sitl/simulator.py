@@ -29,7 +29,14 @@ from pymavlink.dialects.v20 import common as mavlink
 from uav_sim_bridge.raycast import MeshRaycaster
 from uav_sim_bridge.sitl.commander import Commander, OffboardSetpoint
 from uav_sim_bridge.sitl.errors import SitlError
-from uav_sim_bridge.sitl.frames import GeodeticReference, MapFrame, ned_to_enu, quat_ned_frd_to_enu_flu, quat_to_euler, quat_to_matrix
+from uav_sim_bridge.sitl.frames import (
+    GeodeticReference,
+    MapFrame,
+    ned_to_enu,
+    quat_ned_frd_to_enu_flu,
+    quat_to_euler,
+    quat_to_matrix,
+)
 from uav_sim_bridge.sitl.lidar import GroundPlane, LidarConfig, LidarScan, LidarScanner, RayCaster
 from uav_sim_bridge.sitl.mavlink_server import DEFAULT_LINKS, LinkConfig, MavlinkServer
 from uav_sim_bridge.sitl.mission import MissionStore, MissionTransfer
@@ -157,16 +164,11 @@ class SitlStats:
 
 
 def load_mesh(path: str | Path) -> MeshRaycaster:
-    """A ray caster over a triangle mesh file (PLY, OBJ, STL, ...)."""
-    import open3d as o3d
+    """A ray caster over a scene mesh file (PLY, OBJ, STL, COLLADA in its units, ...)."""
+    from uav_sim_bridge.scene.mesh_io import load_mesh as read_mesh
 
-    p = Path(path)
-    if not p.is_file():
-        raise SitlError(f"mesh {p} does not exist")
-    mesh = o3d.io.read_triangle_mesh(str(p))
-    if len(mesh.triangles) == 0:
-        raise SitlError(f"mesh {p} has no triangles")
-    return MeshRaycaster(np.asarray(mesh.vertices), np.asarray(mesh.triangles))
+    mesh = read_mesh(path)
+    return MeshRaycaster(mesh.vertices_m, mesh.triangles)
 
 
 def spawn_from_scene(mesh_path: str | Path) -> tuple[float, float, float] | None:
@@ -409,7 +411,7 @@ class Sitl:
         The floor is looked for from ``lift_m`` above the point, so a point a little below the
         floor surface (a spawn on a floor with some thickness) still finds it.
         """
-        origin = np.asarray(point_map, dtype=np.float64) + (0.0, 0.0, lift_m)
+        origin = np.asarray(point_map, dtype=np.float64) + np.array([0.0, 0.0, lift_m])
         hits = self.world.cast(origin.reshape(1, 3), np.array([[0.0, 0.0, -1.0]]), 100.0)
         if not np.isfinite(hits.distance_m[0]):
             return math.inf
@@ -528,9 +530,9 @@ class Sitl:
                 send_back(self._param_value(name))
         elif kind == "PARAM_REQUEST_READ":
             index = int(msg.param_index)  # type: ignore[attr-defined]
-            name = self.params.name_at(index) if index >= 0 else _param_id(msg.param_id)  # type: ignore[attr-defined]
-            if name is not None and name in self.params:
-                send_back(self._param_value(name))
+            found = self.params.name_at(index) if index >= 0 else _param_id(msg.param_id)  # type: ignore[attr-defined]
+            if found is not None and found in self.params:
+                send_back(self._param_value(found))
         elif kind == "PARAM_SET":
             name = _param_id(msg.param_id)  # type: ignore[attr-defined]
             if name in self.params:
