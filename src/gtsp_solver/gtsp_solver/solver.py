@@ -15,6 +15,7 @@ import numpy as np
 from gtsp_solver.errors import InfeasibleError
 from gtsp_solver.instance import GtspInstance, Tour
 from gtsp_solver.local_search import (
+    changed_clusters,
     cluster_distances,
     local_search,
     ruin_recreate,
@@ -202,10 +203,17 @@ class _Memetic:
         mo = self.model
         return float(sequence_cost(mo.D, mo.X, mo.zin, t))
 
-    def improve(self, t: np.ndarray) -> np.ndarray:
+    def improve(self, t: np.ndarray, *parents: np.ndarray) -> np.ndarray:
+        """Local optimum from ``t``, looking first only where it differs from all parents."""
         mo = self.model
+        if parents:
+            dirty = np.ones(self.m, dtype=bool)
+            for parent in parents:
+                dirty &= changed_clusters(t, parent, mo.cluster_of, self.m)
+        else:
+            dirty = np.ones(self.m, dtype=bool)
         return local_search(mo.D, mo.X, mo.zin, t, mo.members, mo.offsets, mo.cluster_of,
-                            self.nbr, mo.eps, self.config.max_or_opt_len)
+                            self.nbr, mo.eps, self.config.max_or_opt_len, dirty)
 
     def random_tour(self) -> np.ndarray:
         mo = self.model
@@ -326,11 +334,11 @@ def solve(instance: GtspInstance, config: SolverConfig | None = None) -> SolveRe
                 if run.rng.random() < cfg.crossover_fraction:
                     a = run.select(costs)
                     b = run.select(costs)
-                    child = run.crossover(pop[a], pop[b])
+                    child = run.improve(run.crossover(pop[a], pop[b]), pop[a], pop[b])
                 else:
                     parent = pop[run.select(costs)]
                     child = run.ruin(parent) if cfg.mutation == "ruin" else run.mutate(parent)
-                child = run.improve(child)
+                    child = run.improve(child, parent)
                 c = run.cost(child)
                 if any(abs(c - other) <= model.eps for other in new_costs):
                     continue
