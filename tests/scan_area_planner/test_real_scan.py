@@ -2,9 +2,9 @@
 
 import numpy as np
 from holefill.cloud_io import read_points
+from scan_area_planner.scan_region import RegionLimits, region_contains
 
 from scan_area_planner import HoleInput, PlannerConfig, SensorModel, plan_scan_areas
-from scan_area_planner.scan_region import RegionLimits, region_contains
 
 
 def test_ceiling_gap_in_a_real_scan_is_planned_from_inside_the_room(shared_data):

@@ -112,8 +112,7 @@ def plan_markers(plan: ScanPlan, limits: RegionLimits, *, frame_id: str = "map",
             normals.points.extend(_points(np.array([p.point_m, p.point_m + 0.5 * p.normal])))
     out.markers.append(normals)
     for k, r in enumerate(plan.rectangles):
-        ok = r.cluster_id is not None
-        colour = _colour(r.cluster_id) if ok else ColorRGBA(r=1.0, g=0.0, b=0.0, a=1.0)
+        colour = _colour(r.cluster_id) if r.cluster_id is not None else ColorRGBA(r=1.0, g=0.0, b=0.0, a=1.0)
         rect = _marker("rectangles", k, Marker.LINE_STRIP, header, 0.02, colour)
         rect.points = _points(np.vstack([r.rectangle.corners_m, r.rectangle.corners_m[:1]]))
         out.markers.append(rect)

@@ -121,7 +121,11 @@ class Infeasible:
 
 @dataclass(frozen=True)
 class ScanPlan:
-    """Everything :func:`plan_scan_areas` found, including what it rejected and why."""
+    """Everything :func:`plan_scan_areas` found, including what it rejected and why.
+
+    ``rejected`` counts, per check, every sample drawn (also those of rectangles that were
+    later halved); ``n_sampled`` is their total.
+    """
 
     planes: tuple[HolePlaneReport, ...]
     rectangles: tuple[PlannedRectangle, ...]

@@ -205,11 +205,11 @@ def fit_hole_planes(
         n_outliers = int((~close).sum())
     segments = []
     for group, p in zip(groups, planes, strict=True):
-        members = points_m[np.sort(np.asarray(group, dtype=np.int64))]
-        if len(members) >= 3 and not is_degenerate(members):
-            segments.append(_segment(members, p, total))
+        chosen = points_m[np.sort(np.asarray(group, dtype=np.int64))]
+        if len(chosen) >= 3 and not is_degenerate(chosen):
+            segments.append(_segment(chosen, p, total))
         else:
-            n_outliers += len(members)
+            n_outliers += len(chosen)
     return HolePlanes(
         segments=tuple(segments),
         planar=len(segments) == 1,

@@ -53,7 +53,7 @@ def in_field_of_view(
     if not sensor.spinning:
         azimuth = np.degrees(np.arctan2(left, forward))
         ok &= np.abs(azimuth) <= sensor.horizontal_fov_deg / 2.0 + 1e-9
-    return ok.all(axis=1)
+    return np.asarray(ok.all(axis=1), dtype=bool)
 
 
 def occluded(
@@ -93,4 +93,4 @@ def occluded_targets(
     height = np.einsum("ij,ij->i", starts - ends, np.repeat(normals, k, axis=0))
     keep = np.clip(1.0 - slab_m / np.maximum(height, 1e-9), 0.0, 1.0)
     cut_ends = starts + (ends - starts) * keep[:, None]
-    return occupancy.blocked(starts, cut_ends).reshape(m, k).any(axis=1)
+    return np.asarray(occupancy.blocked(starts, cut_ends).reshape(m, k).any(axis=1), dtype=bool)
