@@ -75,7 +75,7 @@ def bench_lidar(worlds: dict[str, tuple[trimesh.Trimesh | None, np.ndarray]], sc
     rows = []
     rotation = quat_to_matrix(quat_from_euler(0.05, -0.03, 0.7))
     for name, (mesh, floor_point) in worlds.items():
-        position = floor_point + (0.0, 0.0, 1.1)
+        position = floor_point + np.array([0.0, 0.0, 1.1])
         world = GroundPlane(0.0) if mesh is None else MeshRaycaster(mesh.vertices, mesh.faces)
         peer = None
         if mesh is not None:
@@ -118,7 +118,8 @@ def _free_port() -> int:
         return int(s.getsockname()[1])
 
 
-def bench_rtf(mesh_path: Path, spawn: np.ndarray, speed_factor: float, seconds: float, ros: bool) -> dict:
+def bench_rtf(mesh_path: Path, spawn: np.ndarray, speed_factor: float, seconds: float, ros: bool,
+              lidar: bool = True) -> dict:
     port = _free_port()
     stats_path = Path(tempfile.mkdtemp(prefix="sitl-bench-")) / "stats.json"
     env = dict(os.environ, ROS_DOMAIN_ID=str(100 + port % 100), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
@@ -129,6 +130,8 @@ def bench_rtf(mesh_path: Path, spawn: np.ndarray, speed_factor: float, seconds: 
            "--stats-json", str(stats_path), "--log-level", "WARNING"]
     if not ros:
         cmd.append("--no-ros")
+    if not lidar:
+        cmd.append("--no-lidar")
     client = mavutil.mavlink_connection(f"udpin:127.0.0.1:{port}", source_system=245)
     proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     counts: collections.Counter[str] = collections.Counter()
@@ -171,9 +174,10 @@ def bench_rtf(mesh_path: Path, spawn: np.ndarray, speed_factor: float, seconds: 
     sim_span = (last_boot_ms - first_boot_ms) / 1000.0 if first_boot_ms is not None else math.nan
     rates = {name: {"per_sim_s": n / sim_span, "per_wall_s": n / wall} for name, n in sorted(counts.items())}
     return {
-        "speed_factor": speed_factor, "ros_output": ros, "wall_s": stats["wall_time_s"],
+        "speed_factor": speed_factor, "ros_output": ros, "lidar": lidar, "wall_s": stats["wall_time_s"],
         "sim_s": stats["sim_time_s"], "real_time_factor": stats["real_time_factor"],
         "scans": stats["scans"], "scans_per_sim_s": stats["scans"] / stats["sim_time_s"],
+        "physics_steps_per_wall_s": stats["steps"] / stats["wall_time_s"],
         "rays_per_wall_s": stats["rays_cast"] / stats["wall_time_s"], "lag_resets": stats["lag_resets"],
         "lidar_busy_fraction": stats["lidar_busy_s"] / stats["wall_time_s"], "crashed": stats["crashed"],
         "mavlink_sent": stats["messages_sent"], "client_rates": rates,
@@ -208,14 +212,17 @@ def main() -> int:
     mesh_path = Path(tempfile.mkdtemp(prefix="sitl-bench-mesh-")) / "mesh.ply"
     assert mesh is not None
     mesh.export(mesh_path)
-    runs = [(5.0, True), (5.0, False)] if args.quick else [(5.0, True), (5.0, False), (10.0, True), (0.0, True)]
-    rtf_rows = [bench_rtf(mesh_path, spawn, sf, args.seconds, ros) for sf, ros in runs]
+    runs = [(5.0, True, True), (5.0, False, True)]
+    if not args.quick:
+        runs += [(10.0, True, True), (0.0, True, True), (0.0, False, True), (0.0, False, False)]
+    rtf_rows = [bench_rtf(mesh_path, spawn, sf, args.seconds, ros, lidar) for sf, ros, lidar in runs]
     print(f"\nreal-time factor in the {mesh_name}, LiDAR 64 x 1024 at 10 Hz, range 2 m, physics 250 Hz")
-    print(f"{'speed factor':>12} {'ROS':>4} {'achieved':>9} {'scans/sim s':>11} {'Mrays/wall s':>12} "
+    print(f"{'speed factor':>12} {'ROS':>4} {'LiDAR':>5} {'achieved':>9} {'steps/s':>8} {'scans/sim s':>11} {'Mrays/wall s':>12} "
           f"{'lag resets':>10} {'LiDAR busy':>10} {'crashed':>7}")
     for r in rtf_rows:
         label = "unpaced" if r["speed_factor"] == 0 else f"{r['speed_factor']:g}"
-        print(f"{label:>12} {'on' if r['ros_output'] else 'off':>4} {r['real_time_factor']:9.2f} "
+        print(f"{label:>12} {'on' if r['ros_output'] else 'off':>4} {'on' if r['lidar'] else 'off':>5} "
+              f"{r['real_time_factor']:9.2f} {r['physics_steps_per_wall_s']:8.0f} "
               f"{r['scans_per_sim_s']:11.2f} {r['rays_per_wall_s'] / 1e6:12.2f} {r['lag_resets']:10d} "
               f"{100 * r['lidar_busy_fraction']:9.0f}% {r['crashed']!s:>7}")
     print("\nMAVLink messages the client received (speed factor 5, ROS on)")

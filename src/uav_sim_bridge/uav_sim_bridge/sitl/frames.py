@@ -43,11 +43,8 @@ __all__ = [
 #: Sphere radius PX4 uses for its local <-> global projection (lib/geo), metres.
 EARTH_RADIUS_M = 6_371_000.0
 
-_SQRT_HALF = math.sqrt(0.5)
-#: Rotation taking ENU vectors to NED (and back: it is an involution): swap x/y, negate z.
-_Q_NED_FROM_ENU = np.array([0.0, _SQRT_HALF, _SQRT_HALF, 0.0])
-#: Rotation taking FRD body vectors to FLU (and back): a half turn about x.
-_Q_FLU_FROM_FRD = np.array([0.0, 1.0, 0.0, 0.0])
+#: Rotation taking ENU vectors to NED (and back): swap x/y, negate z, i.e. (0, 1/sqrt 2, 1/sqrt 2, 0);
+#: FRD to FLU is a half turn about x, (0, 1, 0, 0). ``_swap_frames`` multiplies them out.
 
 
 def enu_to_ned(v: npt.ArrayLike) -> npt.NDArray[np.float64]:
@@ -101,21 +98,25 @@ def quat_multiply(a: npt.ArrayLike, b: npt.ArrayLike) -> npt.NDArray[np.float64]
     )
 
 
-def _canonical(q: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
-    q = q / np.linalg.norm(q)
-    return -q if q[0] < 0.0 else q
+def _swap_frames(q: npt.ArrayLike) -> tuple[float, float, float, float]:
+    """``q_ENU<-NED * q * q_FRD<-FLU`` in closed form; both factors are involutions up to sign,
+    so the same map converts either way. Canonical sign (w >= 0), unit norm."""
+    w, x, y, z = (float(c) for c in np.asarray(q, dtype=np.float64))
+    a, b, c, d = -(w + z), -(x + y), y - x, z - w
+    n = math.sqrt(a * a + b * b + c * c + d * d)
+    if a < 0.0:
+        n = -n
+    return a / n, b / n, c / n, d / n
 
 
-def quat_ned_frd_to_enu_flu(q_ned_frd: npt.ArrayLike) -> npt.NDArray[np.float64]:
+def quat_ned_frd_to_enu_flu(q_ned_frd: npt.ArrayLike) -> tuple[float, float, float, float]:
     """Attitude of an FRD body in NED (PX4, MAVLink) as the FLU body in ENU (ROS)."""
-    q = quat_multiply(quat_multiply(_Q_NED_FROM_ENU, q_ned_frd), _Q_FLU_FROM_FRD)
-    return _canonical(q)
+    return _swap_frames(q_ned_frd)
 
 
-def quat_enu_flu_to_ned_frd(q_enu_flu: npt.ArrayLike) -> npt.NDArray[np.float64]:
+def quat_enu_flu_to_ned_frd(q_enu_flu: npt.ArrayLike) -> tuple[float, float, float, float]:
     """Attitude of an FLU body in ENU (ROS) as the FRD body in NED (PX4, MAVLink)."""
-    q = quat_multiply(quat_multiply(_Q_NED_FROM_ENU, q_enu_flu), _Q_FLU_FROM_FRD)
-    return _canonical(q)
+    return _swap_frames(q_enu_flu)
 
 
 def quat_from_euler(roll_rad: float, pitch_rad: float, yaw_rad: float) -> npt.NDArray[np.float64]:

@@ -32,7 +32,6 @@ from uav_sim_bridge.sitl.errors import SitlError
 from uav_sim_bridge.sitl.frames import (
     GeodeticReference,
     MapFrame,
-    ned_to_enu,
     quat_ned_frd_to_enu_flu,
     quat_to_euler,
     quat_to_matrix,
@@ -363,7 +362,8 @@ class Sitl:
         collision_every = max(1, round(cfg.physics_rate_hz / cfg.collision_rate_hz))
         odom_period = 1.0 / cfg.odometry_rate_hz
         scan_period = 1.0 / cfg.lidar.rate_hz if cfg.lidar is not None else math.inf
-        next_odom = next_scan = 0.0
+        next_odom = 0.0
+        next_scan = 0.0 if self._lidar is not None else math.inf
         while not self._stop.is_set():
             t = self.sim_time_s
             if cfg.speed_factor > 0.0:
@@ -449,14 +449,12 @@ class Sitl:
     def ground_truth(self) -> GroundTruth:
         """The true body state in the map frame, stamped now."""
         v = self.vehicle
-        p_map = self.frame.ned_to_map(v.p)
-        q_map = quat_ned_frd_to_enu_flu(v.q)
-        vel_map = ned_to_enu(v.v)
+        ox, oy, oz = self.config.spawn_map_m
+        n, e, d = v.p
+        vn, ve, vd = v.v
         w = v.w
-        return GroundTruth(self.stamp_ns(), (float(p_map[0]), float(p_map[1]), float(p_map[2])),
-                           (float(q_map[0]), float(q_map[1]), float(q_map[2]), float(q_map[3])),
-                           (float(vel_map[0]), float(vel_map[1]), float(vel_map[2])),
-                           (float(w[0]), float(-w[1]), float(-w[2])))
+        return GroundTruth(self.stamp_ns(), (e + ox, n + oy, oz - d), quat_ned_frd_to_enu_flu(v.q),
+                           (ve, vn, -vd), (w[0], -w[1], -w[2]))
 
     # -- MAVLink in ------------------------------------------------------------------------
     def _send(self, msg: object, link: int | None = None) -> None:
