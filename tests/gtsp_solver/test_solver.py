@@ -122,3 +122,10 @@ def test_reaches_best_known_on_gtsplib_40d198(gtsplib: Path) -> None:
     instance = read_gtsp(gtsplib / "40d198.gtsp")
     result = solve(instance, SolverConfig(time_limit_s=20, target_cost=10557))
     assert result.cost == 10557
+
+
+@pytest.mark.parametrize("field", [{"time_limit_s": 0.0}, {"population_size": 1},
+                                   {"mutation": "flip"}, {"ruin_fraction": 0.0}])
+def test_config_rejects_bad_values(field: dict[str, object]) -> None:
+    with pytest.raises(ValueError, match=next(iter(field))):
+        SolverConfig(**field)  # type: ignore[arg-type]

@@ -27,7 +27,17 @@ __all__ = ["SolveResult", "SolverConfig", "solve", "warm_up"]
 
 @dataclass(frozen=True)
 class SolverConfig:
-    """Memetic parameters; ``time_limit_s`` and ``max_generations`` bound the run (first wins)."""
+    """Memetic parameters; ``time_limit_s`` and ``max_generations`` bound the run.
+
+    With ``max_generations`` the run is deterministic for ``seed`` (the time limit is then
+    ignored); otherwise it is anytime and stops at ``time_limit_s`` or ``target_cost``. Each
+    generation keeps the ``elite_fraction`` best, then fills the population with crossover
+    children (``crossover_fraction``) or mutants (ruin-and-recreate of up to ``ruin_fraction``
+    of the clusters, or a segment move), each polished by local search over ``neighbors``
+    candidate clusters and Or-opt segments up to ``max_or_opt_len``; after
+    ``stall_generations`` without gain the population restarts (keeping the best if
+    ``keep_best_on_restart``).
+    """
 
     time_limit_s: float = 10.0
     seed: int = 0
@@ -60,6 +70,10 @@ class SolverConfig:
             raise ValueError(f"stall_generations must be >= 1, got {self.stall_generations}")
         if self.max_or_opt_len < 1:
             raise ValueError(f"max_or_opt_len must be >= 1, got {self.max_or_opt_len}")
+        if self.mutation not in ("ruin", "segment"):
+            raise ValueError(f"mutation must be 'ruin' or 'segment', got {self.mutation!r}")
+        if not 0.0 < self.ruin_fraction <= 1.0:
+            raise ValueError(f"ruin_fraction must be in (0, 1], got {self.ruin_fraction}")
         if self.neighbors < 1:
             raise ValueError(f"neighbors must be >= 1, got {self.neighbors}")
         if self.max_generations is not None and self.max_generations < 0:
