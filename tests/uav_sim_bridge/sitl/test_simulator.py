@@ -172,7 +172,7 @@ def test_collision_with_the_scene_is_a_crash(sitl_factory, box_world):
 
 
 def test_global_position_follows_the_local_position(sitl_factory):
-    sim, client = sitl_factory(home_lat_deg=50.0, home_lon_deg=14.4, home_alt_m=300.0)
+    _, client = sitl_factory(home_lat_deg=50.0, home_lon_deg=14.4, home_alt_m=300.0)
     _offboard_airborne(client)
     client.stream(4.0, (5.0, -5.0, -3.0))
     local = client.stream(0.5, (5.0, -5.0, -3.0))
@@ -183,3 +183,21 @@ def test_global_position_follows_the_local_position(sitl_factory):
     assert glob.relative_alt == pytest.approx(-local.z * 1000.0, abs=150)
     home = client.wait("HOME_POSITION", 5.0)
     assert home.latitude == round(50.0 * 1e7)
+
+
+def test_takeoff_then_return_to_launch_lands_and_disarms_at_home(sitl_factory):
+    sim, client = sitl_factory(speed_factor=6.0, param_overrides=(("RTL_RETURN_ALT", 3.0),))
+    assert client.command(ARM, 1) == mavlink.MAV_RESULT_ACCEPTED
+    assert client.command(mavlink.MAV_CMD_NAV_TAKEOFF, *[math.nan] * 7) == mavlink.MAV_RESULT_ACCEPTED
+    client.wait("HEARTBEAT", 15.0, lambda m: decode_custom_mode(m.custom_mode) is FlightMode.AUTO_LOITER
+                and m.base_mode & mavlink.MAV_MODE_FLAG_SAFETY_ARMED)
+    pos = client.wait("LOCAL_POSITION_NED")
+    assert pos.z == pytest.approx(sim.commander.home_ned[2] - 2.5, abs=0.45)  # MIS_TAKEOFF_ALT
+    client.stream(0.2, (4.0, 3.0, -2.5))
+    assert client.command(SET_MODE, 1, 6, 0) == mavlink.MAV_RESULT_ACCEPTED
+    client.stream(3.0, (4.0, 3.0, -2.5))
+    assert client.command(mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH) == mavlink.MAV_RESULT_ACCEPTED
+    client.wait("HEARTBEAT", 30.0, lambda m: not m.base_mode & mavlink.MAV_MODE_FLAG_SAFETY_ARMED)
+    pos = client.wait("LOCAL_POSITION_NED")
+    assert math.hypot(pos.x, pos.y) < 0.5
+    assert not sim.stats.crashed
