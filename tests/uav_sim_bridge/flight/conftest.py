@@ -137,7 +137,7 @@ def sitl_factory() -> Iterator[Callable[..., tuple[int, subprocess.Popen[bytes]]
     """Start ``uav_sitl`` processes (no ROS, no LiDAR, open space) sending to a fresh UDP port."""
     procs: list[subprocess.Popen[bytes]] = []
 
-    def start(*extra: str, spawn: str = "1,1,0", speed_factor: float = 5.0, port: int | None = None) -> tuple[int, subprocess.Popen[bytes]]:
+    def start(*extra: str, spawn: str = "1,1,0", speed_factor: float = 8.0, port: int | None = None) -> tuple[int, subprocess.Popen[bytes]]:
         port = port or free_udp_port()
         cmd = [
             sys.executable, "-m", "uav_sim_bridge.sitl", "--no-ros", "--no-lidar",

@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import argparse
 import json
 import os
 import subprocess
 import sys
+import threading
 from pathlib import Path
 
 import numpy as np
@@ -14,6 +16,8 @@ from holefill.qos import STATE_QOS
 from holefill.testing import RosProbe, ros_environment
 from rclpy.serialization import serialize_message
 from std_msgs.msg import String
+from uav_sim_bridge.flight.cli import FlyCommand, ReplayCommand
+from uav_sim_bridge.flight.errors import FlightError
 from uav_sim_bridge.flight.qgc_plan import read_plan
 from uav_sim_bridge.flight.recorder import ScanRecorder
 from uav_sim_bridge.flight.replay import recording_topics
@@ -60,23 +64,34 @@ def test_fly_starts_the_sitl_flies_records_and_summarises(tmp_path: Path, ros_do
 
 def test_fly_refuses_a_missing_mesh(tmp_path: Path) -> None:
     (tmp_path / "tour.json").write_text('{"waypoints": [{"position": [1, 1, 1]}]}')
-    done = _holefill("fly", str(tmp_path / "tour.json"), "--mesh", str(tmp_path / "none.ply"), timeout_s=60)
-    assert done.returncode == 2 and "does not exist" in done.stderr
+    command = FlyCommand()
+    parser = argparse.ArgumentParser()
+    command.add_arguments(parser)
+    args = parser.parse_args([str(tmp_path / "tour.json"), "--mesh", str(tmp_path / "none.ply"), "--no-progress"])
+    with pytest.raises(FlightError, match="does not exist"):
+        command.run(args)
 
 
 @pytest.mark.ros
-def test_replay_publishes_the_recording_on_its_topics(tmp_path: Path, ros_domain: int) -> None:
+def test_replay_publishes_the_recording_on_its_topics(
+    tmp_path: Path, ros_domain: int, monkeypatch: pytest.MonkeyPatch
+) -> None:
     bag = tmp_path / "rec"
     with ScanRecorder(bag) as rec:
         rec.add_topic("uav/state", "std_msgs/msg/String")
         for k in range(5):
             rec.write("uav/state", k * 10_000_000, serialize_message(String(data=f"s{k}")))
-    env = {**os.environ, **ros_environment(ros_domain)}
+    monkeypatch.setenv("ROS_DOMAIN_ID", str(ros_domain))
+    command = ReplayCommand()
+    parser = argparse.ArgumentParser()
+    command.add_arguments(parser)
+    args = parser.parse_args([str(bag), "--rate", "1", "--wait-subscribers-s", "3"])
+    codes: list[int] = []
     with RosProbe(ros_domain) as probe:
         got = probe.collector("uav/state", String, STATE_QOS)
-        proc = subprocess.Popen([sys.executable, "-m", "holefill.cli", "replay", str(bag), "--rate", "1"],
-                                env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        assert probe.spin_until(lambda: len(got) == 5, 30), proc.communicate(timeout=10)
-        proc.wait(timeout=30)
+        replay = threading.Thread(target=lambda: codes.append(command.run(args)))
+        replay.start()
+        assert probe.spin_until(lambda: len(got) == 5, 30)
+        replay.join(timeout=30)
     assert [m.data for m in got] == [f"s{k}" for k in range(5)]
-    assert proc.returncode == 0
+    assert codes == [0]

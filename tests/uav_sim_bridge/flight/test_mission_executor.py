@@ -56,7 +56,10 @@ def test_pause_holds_position_and_resume_finishes_the_flight(
             while ex.state is not FlightState.PAUSED:
                 assert time.monotonic() < deadline, ex.status()
                 time.sleep(0.05)
-            time.sleep(0.5)  # let the vehicle brake
+            # The vehicle brakes onto the frozen setpoint (on the trajectory), then stays there.
+            while np.linalg.norm(ap.telemetry().velocity_map_mps) > 0.05:
+                assert time.monotonic() < deadline, ap.telemetry()
+                time.sleep(0.05)
             held_tau, held_pos = ex.status().trajectory_time_s, ap.telemetry().position_map_m
             time.sleep(1.0)
             assert ex.status().trajectory_time_s == held_tau
@@ -110,7 +113,7 @@ def test_link_loss_mid_flight_holds_reports_and_resumes(
 ) -> None:
     vehicle_port, client_port = udp_port(), udp_port()
     # Offboard loss: hold, then after COM_FAIL_ACT_T the SITL switches to AUTO.LOITER on its own.
-    sitl_factory("--param", "COM_OBL_RC_ACT=0", "--param", "COM_FAIL_ACT_T=2", port=vehicle_port, speed_factor=4.0)
+    sitl_factory("--param", "COM_OBL_RC_ACT=0", "--param", "COM_FAIL_ACT_T=2", port=vehicle_port)
     relay = relay_factory(vehicle_port, client_port)
     with MavlinkLink(LinkConfig(url=f"udpin:127.0.0.1:{client_port}", link_timeout_s=1.0)) as link:
         ap = Autopilot(link, FRAME)
