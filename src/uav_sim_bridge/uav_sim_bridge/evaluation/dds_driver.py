@@ -8,9 +8,11 @@ the recorder for each flight, starts the flight (``uav/start``) and waits for it
 
 from __future__ import annotations
 
+import itertools
 import json
 import threading
 import time
+from collections import deque
 from collections.abc import Callable
 from pathlib import Path
 from types import TracebackType
@@ -49,30 +51,44 @@ def _loaded(state: dict[str, Any]) -> bool:
     return str(state.get("state")) == "idle" and float(state.get("duration_s") or 0.0) > 0.0
 
 
-class _Latest:
-    """The last message on a topic and how many arrived, updated from the spin thread."""
+class _History:
+    """The last messages on a topic with their global arrival numbers, filled by the spin thread."""
 
-    def __init__(self) -> None:
-        self.msg: Any = None
-        self.count = 0
+    def __init__(self, clock: itertools.count[int], keep: int = 8) -> None:
+        self._clock = clock
+        self.items: deque[tuple[int, Any]] = deque(maxlen=keep)
 
     def __call__(self, msg: Any) -> None:
-        self.msg = msg
-        self.count += 1
+        self.items.append((next(self._clock), msg))
+
+    @property
+    def last(self) -> int:
+        """Arrival number of the newest message (0: none yet)."""
+        return self.items[-1][0] if self.items else 0
 
 
 class DdsGraphDriver:
     """The loop's view of a :class:`ProcessGraph`; a context manager for its rclpy node."""
 
-    def __init__(self, graph: ProcessGraph, recorder: Callable[[Path], NodeSpec], *, start_delay_s: float = 2.0) -> None:
+    def __init__(
+        self,
+        graph: ProcessGraph,
+        recorder: Callable[[Path], NodeSpec],
+        *,
+        start_delay_s: float = 2.0,
+        cost_matrix: bool = True,
+    ) -> None:
         self.graph = graph
+        self._cost_matrix = cost_matrix
         self._recorder = recorder
         self._start_delay_s = start_delay_s
-        self._topics: dict[str, _Latest] = {}
+        self._clock = itertools.count(1)
+        self._topics: dict[str, _History] = {}
         self._stop = threading.Event()
-        self._marks: dict[str, int] = {}
+        self._cloud_sent = 0
         self._loaded_mark = 0
-        self.states: list[dict[str, Any]] = []
+        self.states: list[tuple[int, dict[str, Any]]] = []
+        self._holes_at = 0
 
     def __enter__(self) -> DdsGraphDriver:
         import rclpy
@@ -82,7 +98,7 @@ class DdsGraphDriver:
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.qos import QoSProfile, ReliabilityPolicy
         from sensor_msgs.msg import PointCloud2
-        from std_msgs.msg import String
+        from std_msgs.msg import Float64MultiArray, String
 
         self._context = Context()
         rclpy.init(context=self._context, domain_id=self.graph.domain_id)
@@ -92,10 +108,10 @@ class DdsGraphDriver:
             ("scan_areas/clusters", PointCloud2),
             ("tour/waypoints", PathMsg),
             ("uav/trajectory", PathMsg),
+            ("scan_areas/cost_matrix", Float64MultiArray),
         ):
-            self._topics[topic] = _Latest()
+            self._topics[topic] = _History(self._clock)
             self.node.create_subscription(kind, topic, self._topics[topic], LATCHED_QOS)
-        self._topics["uav/state"] = _Latest()
         self.node.create_subscription(
             String, "uav/state", self._on_state, QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
         )
@@ -122,22 +138,22 @@ class DdsGraphDriver:
         except ValueError:
             state = {"state": msg.data}
         if isinstance(state, dict):
-            self.states.append(state)
-        self._topics["uav/state"](msg)
+            self.states.append((next(self._clock), state))
 
     def _wait_new(
-        self, topic: str, since: int, timeout_s: float, accept: Callable[[Any], bool] = lambda msg: True
-    ) -> Any:
-        """The first message on ``topic`` after the ``since``-th that ``accept`` takes."""
+        self, topic: str, after: int, timeout_s: float, accept: Callable[[Any], bool] = lambda msg: True
+    ) -> tuple[int, Any]:
+        """The first message on ``topic`` that arrived after arrival number ``after`` and that ``accept`` takes."""
         deadline = time.monotonic() + timeout_s
-        latest = self._topics[topic]
-        checked = since
+        history = self._topics[topic]
+        checked = after
         while True:
             self.graph.check()
-            if latest.count > checked:
-                msg, checked = latest.msg, latest.count
-                if accept(msg):
-                    return msg
+            for number, msg in list(history.items):
+                if number > checked:
+                    checked = number
+                    if accept(msg):
+                        return number, msg
             if time.monotonic() > deadline:
                 raise GraphError(f"no new message on {topic} within {timeout_s:.0f} s")
             time.sleep(0.05)
@@ -147,7 +163,7 @@ class DdsGraphDriver:
         from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
         from rcl_interfaces.srv import SetParameters
 
-        self._marks = {t: v.count for t, v in self._topics.items()}
+        self._cloud_sent = next(self._clock)
         client = self.node.create_client(SetParameters, "cloud_publisher/set_parameters")
         try:
             if not client.wait_for_service(timeout_sec=30.0):
@@ -170,28 +186,32 @@ class DdsGraphDriver:
         """The loops of the first ``holes/boundaries`` received after the last cloud."""
         from holefill.pointcloud2 import pointcloud2_to_arrays
 
-        msg = self._wait_new("holes/boundaries", self._marks.get("holes/boundaries", 0), timeout_s)
-        for topic in ("scan_areas/clusters", "tour/waypoints"):
-            self._marks[topic] = self._topics[topic].count
+        self._holes_at, msg = self._wait_new("holes/boundaries", self._cloud_sent, timeout_s)
         points, fields = pointcloud2_to_arrays(msg)
         if len(points) == 0:
             return []
         return loops_from_boundary_arrays(points, fields["hole_id"], fields["order"])
 
     def wait_plan(self, timeout_s: float) -> PlanSummary:
-        """The first plan after the holes, then the tour through its viewpoints and its trajectory.
+        """The first plan after the holes, its cost matrix, then the tour solved on it and its trajectory.
 
-        A tour counts only when each waypoint (but a start point) is a viewpoint of that plan, a trajectory only
-        when it passes each waypoint (within 0.3 m), so results still on their way from the
-        previous cloud are never taken for this round's.
+        A tour counts only when it arrived after the plan's cost matrix (when the graph has
+        one) and each waypoint (but a start point) is a viewpoint of that plan; a trajectory
+        only when it arrived after that tour and passes each waypoint (within 0.3 m). Results
+        still on their way from the previous cloud are never taken for this round's.
         """
         from holefill.pointcloud2 import pointcloud2_to_arrays
 
-        msg = self._wait_new("scan_areas/clusters", self._marks.get("scan_areas/clusters", 0), timeout_s)
+        at, msg = self._wait_new("scan_areas/clusters", self._holes_at, timeout_s)
         points, fields = pointcloud2_to_arrays(msg)
         clusters = len(np.unique(fields["cluster_id"])) if len(points) else 0
         if clusters == 0:
             return PlanSummary(0, 0, np.zeros((0, 3)))
+        n = len(points)
+        if self._cost_matrix:
+            at, _ = self._wait_new(
+                "scan_areas/cost_matrix", at, timeout_s, lambda m: len(m.data) == n * n
+            )
 
         def positions(path: Any) -> np.ndarray:
             return np.array([[p.pose.position.x, p.pose.position.y, p.pose.position.z] for p in path.poses],
@@ -205,19 +225,19 @@ class DdsGraphDriver:
             distance, _ = cKDTree(pool).query(query, k=1)
             return int(np.sum(distance > tol_m)) <= min(extra, len(query) - 1)
 
-        since = self._marks.get("tour/waypoints", 0)
-        tour = self._wait_new("tour/waypoints", since, timeout_s, lambda m: near_all(positions(m), points, 1e-3, extra=1))
+        at, tour = self._wait_new("tour/waypoints", at, timeout_s, lambda m: near_all(positions(m), points, 1e-3, extra=1))
         waypoints = positions(tour)
-        self._wait_new("uav/trajectory", 0, timeout_s, lambda m: near_all(waypoints, positions(m), 0.3))
-        self._loaded_mark = len(self.states)
-        return PlanSummary(clusters, len(points), waypoints)
+        self._loaded_mark, _ = self._wait_new(
+            "uav/trajectory", at, timeout_s, lambda m: near_all(waypoints, positions(m), 0.3)
+        )
+        return PlanSummary(clusters, n, waypoints)
 
     def fly(self, record_path: Path, timeout_s: float) -> Path:
         """Start the recorder, start the flight, wait until ``uav/state`` says it ended, stop recording."""
         from std_srvs.srv import Trigger
 
         deadline = time.monotonic() + 60.0
-        while not any(_loaded(s) for s in self.states[self._loaded_mark:]):
+        while not any(_loaded(s) for number, s in self.states if number > self._loaded_mark):
             self.graph.check()
             if time.monotonic() > deadline:
                 raise GraphError("the bridge did not load the new trajectory within 60 s (uav/state stays busy)")
@@ -230,7 +250,7 @@ class DdsGraphDriver:
             try:
                 if not client.wait_for_service(timeout_sec=30.0):
                     raise GraphError("uav/start is not offered (is mavlink_bridge running?)")
-                seen = len(self.states)
+                seen = next(self._clock)
                 future = client.call_async(Trigger.Request())
                 deadline = time.monotonic() + 60.0
                 while not future.done():
@@ -246,7 +266,7 @@ class DdsGraphDriver:
             deadline = time.monotonic() + timeout_s
             while True:
                 self.graph.check()
-                ended = next((flight_finished(s) for s in self.states[seen:] if flight_finished(s)), None)
+                ended = next((flight_finished(s) for n, s in self.states if n > seen and flight_finished(s)), None)
                 if ended == "done":
                     break
                 if ended is not None:

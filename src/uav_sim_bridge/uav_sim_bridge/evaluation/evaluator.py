@@ -42,6 +42,13 @@ class EvaluationConfig:
     merge: MergeConfig = field(default_factory=MergeConfig)
     coverage: CoverageConfig = field(default_factory=CoverageConfig)
 
+    def __post_init__(self) -> None:
+        if self.merge.voxel_m > min(self.coverage.truth_radius_m, self.coverage.coverage_radius_m):
+            raise ValueError(
+                f"merge.voxel_m {self.merge.voxel_m} must not exceed the coverage radii "
+                f"({self.coverage.coverage_radius_m}, {self.coverage.truth_radius_m}): thinning would hide coverage"
+            )
+
 
 @dataclass(frozen=True)
 class Evaluation:
@@ -180,7 +187,7 @@ def evaluate_recording(
     added = mapped.points_map
     if prior_scans_m is not None and len(prior_scans_m):
         added = np.concatenate([prior_scans_m, added])
-    thin = added[voxel_thin(added, min(config.merge.voxel_m, config.coverage.truth_radius_m / 2))]
+    thin = added[voxel_thin(added, config.merge.voxel_m)] if config.merge.thin_scans else added
     merged = merge_with_cloud(cloud_m, thin, config.merge.voxel_m)
     coverage = hole_coverage(
         [loop for _, loop in holes], cloud_m, thin, config.coverage, hole_ids=[i for i, _ in holes]

@@ -19,7 +19,11 @@ __all__ = ["MappedScans", "MergeConfig", "MergedCloud", "merge_with_cloud", "sca
 
 @dataclass(frozen=True)
 class MergeConfig:
-    """How scans are placed and thinned; the LiDAR mount is given in the body frame (FLU)."""
+    """How scans are placed and thinned; the LiDAR mount is given in the body frame (FLU).
+
+    With ``thin_scans`` the placed scan points are kept one per ``voxel_m`` voxel (streamed, so
+    long recordings fit in memory); the first point of a voxel wins.
+    """
 
     mount_xyz_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
     mount_rpy_deg: tuple[float, float, float] = (0.0, 0.0, 0.0)
@@ -27,6 +31,7 @@ class MergeConfig:
     max_pose_gap_s: float = 0.5
     pose_tolerance_s: float = 0.05
     voxel_m: float = 0.02
+    thin_scans: bool = True
 
     def __post_init__(self) -> None:
         if len(self.mount_xyz_m) != 3 or len(self.mount_rpy_deg) != 3:
@@ -41,7 +46,7 @@ class MergeConfig:
 
 @dataclass(frozen=True)
 class MappedScans:
-    """Scan points in the map frame (N x 3), their scan index, and the scans left out."""
+    """Scan points in the map frame (N x 3, voxel-thinned unless told not to), their scan index, the scans left out."""
 
     points_map: npt.NDArray[np.float64]
     scan_index: npt.NDArray[np.int64]
@@ -72,21 +77,40 @@ def scans_to_map(recording: Recording, config: MergeConfig) -> MappedScans:
     mount_r = Rotation.from_euler("xyz", config.mount_rpy_deg, degrees=True)
     mount_t = np.asarray(config.mount_xyz_m, dtype=np.float64)
     body_r = Rotation.from_quat(quats)
+    kept_points = np.zeros((0, 3))
+    kept_index = np.zeros(0, np.int64)
     chunks: list[npt.NDArray[np.float64]] = []
     index: list[npt.NDArray[np.int64]] = []
+    pending = 0
     sensors: list[npt.NDArray[np.float64]] = []
+
+    def compact() -> None:
+        nonlocal kept_points, kept_index, pending
+        pts = np.concatenate([kept_points, *chunks])
+        idx = np.concatenate([kept_index, *index])
+        keep = voxel_thin(pts, config.voxel_m) if config.thin_scans else np.arange(len(pts))
+        kept_points, kept_index = pts[keep], idx[keep]
+        chunks.clear()
+        index.clear()
+        pending = 0
+
     for i in np.flatnonzero(valid):
-        pts = scans[i].points_sensor
+        pts = np.asarray(scans[i].points_sensor, dtype=np.float64)
         if config.min_range_m > 0 and len(pts):
             pts = pts[np.einsum("ij,ij->i", pts, pts) >= config.min_range_m**2]
         r = body_r[int(i)]
-        chunks.append(r.apply(mount_r.apply(pts) + mount_t) + positions[i] if len(pts) else pts)
-        index.append(np.full(len(pts), i, dtype=np.int64))
         sensors.append(r.apply(mount_t) + positions[i])
-    points = np.concatenate(chunks) if chunks else np.zeros((0, 3))
+        if len(pts) == 0:
+            continue
+        chunks.append(r.apply(mount_r.apply(pts) + mount_t) + positions[i])
+        index.append(np.full(len(pts), i, dtype=np.int64))
+        pending += len(pts)
+        if pending >= 2_000_000:
+            compact()
+    compact()
     return MappedScans(
-        points_map=points.reshape(-1, 3),
-        scan_index=np.concatenate(index) if index else np.zeros(0, np.int64),
+        points_map=kept_points.reshape(-1, 3),
+        scan_index=kept_index,
         sensor_positions_m=np.array(sensors).reshape(-1, 3),
         scans_used=int(valid.sum()),
         scans_without_pose=missing,

@@ -40,11 +40,11 @@ _POINTFIELD_DTYPES = {1: "i1", 2: "u1", 3: "i2", 4: "u2", 5: "i4", 6: "u4", 7: "
 
 @dataclass(frozen=True)
 class LidarScan:
-    """One LiDAR sweep: points (N x 3, metres) in the sensor frame at ``stamp_ns`` (sim time)."""
+    """One LiDAR sweep: points (N x 3, metres, float32 as sent) in the sensor frame at ``stamp_ns`` (sim time)."""
 
     stamp_ns: int
     frame_id: str
-    points_sensor: npt.NDArray[np.float64]
+    points_sensor: npt.NDArray[np.float32]
 
 
 @dataclass(frozen=True)
@@ -143,8 +143,8 @@ class Recording:
         return int(sum(len(s.points_sensor) for s in self.scans))
 
 
-def pointcloud2_xyz(msg: Any) -> npt.NDArray[np.float64]:
-    """Finite x, y, z (N x 3 float64) of a deserialized ``sensor_msgs/PointCloud2`` of any layout."""
+def pointcloud2_xyz(msg: Any) -> npt.NDArray[np.float32]:
+    """Finite x, y, z (N x 3 float32) of a deserialized ``sensor_msgs/PointCloud2`` of any layout."""
     names = {f.name: f for f in msg.fields}
     if not {"x", "y", "z"} <= names.keys():
         raise RecordingError(f"PointCloud2 has fields {sorted(names)}, needs x, y and z")
@@ -173,7 +173,7 @@ def pointcloud2_xyz(msg: Any) -> npt.NDArray[np.float64]:
     if len(raw) < count * step:
         raise RecordingError(f"PointCloud2 data holds {len(raw)} bytes for {count} points of {step}")
     arr = np.frombuffer(raw[: count * step].tobytes(), dtype=dtype, count=count)
-    xyz = np.column_stack([arr["x"], arr["y"], arr["z"]]).astype(np.float64)
+    xyz = np.column_stack([arr["x"], arr["y"], arr["z"]]).astype(np.float32)
     return xyz[np.isfinite(xyz).all(axis=1)]
 
 
