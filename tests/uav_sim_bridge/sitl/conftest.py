@@ -40,7 +40,8 @@ class Client:
         self.mav = self.conn.mav
         self.texts: list[str] = []
 
-    def _recv(self, timeout_s: float) -> Any:
+    def recv(self, timeout_s: float) -> Any:
+        """The next message of any kind (None on timeout), noting STATUSTEXTs."""
         msg = self.conn.recv_match(blocking=True, timeout=timeout_s)
         if msg is not None and msg.get_type() == "STATUSTEXT":
             self.texts.append(msg.text)
@@ -54,7 +55,7 @@ class Client:
         """The next message of ``kind`` (matching ``predicate``); AssertionError on timeout."""
         deadline = time.monotonic() + timeout_s
         while time.monotonic() < deadline:
-            msg = self._recv(0.05)
+            msg = self.recv(0.05)
             kinds = [kind] if isinstance(kind, str) else kind
             if msg is not None and msg.get_type() in kinds and (predicate is None or predicate(msg)):
                 return msg
@@ -87,7 +88,7 @@ class Client:
             self.setpoint(*target)
             end = time.monotonic() + period_s
             while time.monotonic() < end:
-                msg = self._recv(0.005)
+                msg = self.recv(0.005)
                 if msg is not None and msg.get_type() == "LOCAL_POSITION_NED":
                     last = msg
         return last

@@ -9,14 +9,14 @@ import pytest
 
 pytest.importorskip("mavsdk")
 
-from mavsdk.component_type import ComponentType  # noqa: E402
-from mavsdk.connection_result import ConnectionResult  # noqa: E402
-from mavsdk.mavsdk import Configuration, Mavsdk  # noqa: E402
-from mavsdk.plugins.action.action import Action  # noqa: E402
-from mavsdk.plugins.mission.mission import Mission, MissionItem, MissionPlan  # noqa: E402
-from mavsdk.plugins.offboard.offboard import Offboard, PositionNedYaw  # noqa: E402
-from mavsdk.plugins.telemetry.telemetry import Telemetry  # noqa: E402
-from uav_sim_bridge.sitl.frames import GeodeticReference  # noqa: E402
+from mavsdk.component_type import ComponentType
+from mavsdk.connection_result import ConnectionResult
+from mavsdk.mavsdk import Configuration, Mavsdk
+from mavsdk.plugins.action.action import Action
+from mavsdk.plugins.mission.mission import Mission, MissionItem, MissionPlan
+from mavsdk.plugins.offboard.offboard import Offboard, PositionNedYaw
+from mavsdk.plugins.telemetry.telemetry import Telemetry
+from uav_sim_bridge.sitl.frames import GeodeticReference
 
 
 def _until(predicate, timeout_s):

@@ -3,7 +3,12 @@
 from __future__ import annotations
 
 import pytest
-from uav_sim_bridge.sitl.px4_modes import FlightMode, decode_custom_mode, encode_custom_mode, mode_from_numbers
+from uav_sim_bridge.sitl.px4_modes import (
+    FlightMode,
+    decode_custom_mode,
+    encode_custom_mode,
+    mode_from_numbers,
+)
 
 
 @pytest.mark.parametrize(("mode", "main", "sub"), [

@@ -201,3 +201,20 @@ def test_takeoff_then_return_to_launch_lands_and_disarms_at_home(sitl_factory):
     pos = client.wait("LOCAL_POSITION_NED")
     assert math.hypot(pos.x, pos.y) < 0.5
     assert not sim.stats.crashed
+
+
+def test_set_message_interval_changes_stream_rates(sitl_factory):
+    sim, client = sitl_factory(speed_factor=2.0)
+    attitude = mavlink.MAVLINK_MSG_ID_ATTITUDE
+    local = mavlink.MAVLINK_MSG_ID_LOCAL_POSITION_NED
+    assert client.command(mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, attitude, -1) == mavlink.MAV_RESULT_ACCEPTED
+    assert client.command(mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, local, 200_000) == mavlink.MAV_RESULT_ACCEPTED
+    client.wait("LOCAL_POSITION_NED", 3.0)
+    seen = {"ATTITUDE": 0, "LOCAL_POSITION_NED": 0}
+    start = sim.sim_time_s
+    while sim.sim_time_s - start < 4.0:
+        msg = client.recv(0.05)
+        if msg is not None and msg.get_type() in seen:
+            seen[msg.get_type()] += 1
+    assert seen["ATTITUDE"] == 0
+    assert 17 <= seen["LOCAL_POSITION_NED"] <= 23  # 5 Hz of sim time over 4 sim seconds
