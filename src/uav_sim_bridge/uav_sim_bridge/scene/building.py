@@ -286,20 +286,24 @@ def _nave_cornices(mb: MeshBuilder, plan: BuildingPlan) -> None:
     half_nave, spring, c = plan.nave_width_m / 2, plan.springline_m, plan.cornice_depth_m
     shafts = list(plan.pillar_x_m) if len(plan.pillar_x_m) else list(plan.bay_m * np.arange(1, 3))
     cuts = [0.0] + [x for s in shafts for x in (s - 0.25, s + 0.25)] + [plan.nave_length_m]
+    # under a flat ceiling the shafts die into it and the cornice runs 1.2 m lower
+    flat = plan.vault == "flat"
+    shaft_top = spring if flat else spring + 0.5
+    cornice_top = spring - 1.2 if flat else spring
     for s in (1.0, -1.0):
         wall = s * half_nave
         front = s * (half_nave - c)
         for x0, x1 in zip(cuts[0::2], cuts[1::2], strict=True):
             if x1 - x0 < 0.2:
                 continue
-            lo = (x0, min(wall, front), spring - 0.35)
-            hi = (x1, max(wall, front), spring)
+            lo = (x0, min(wall, front), cornice_top - 0.35)
+            hi = (x1, max(wall, front), cornice_top)
             mb.box(lo, hi, Material.STONE, skip=("+y" if s > 0 else "-y",))
         bottom = plan.pillar_height_m if plan.aisle_width_m > 0 else 0.0
         for x in shafts:
             lo = (x - 0.25, min(wall, s * (half_nave - c - 0.12)), bottom)
-            hi = (x + 0.25, max(wall, s * (half_nave - c - 0.12)), spring + 0.5)
-            mb.box(lo, hi, Material.STONE, skip=("+y" if s > 0 else "-y", "-z"))
+            hi = (x + 0.25, max(wall, s * (half_nave - c - 0.12)), shaft_top)
+            mb.box(lo, hi, Material.STONE, skip=("+y" if s > 0 else "-y", "-z", *(("+z",) if flat else ())))
 
 
 def _apse_cornice(mb: MeshBuilder, plan: BuildingPlan, r: float) -> None:
@@ -372,6 +376,8 @@ def _furnish(mb: MeshBuilder, plan: BuildingPlan) -> npt.NDArray[np.float64]:
         stations.append([x + rng.uniform(-0.3, 0.3), rng.uniform(-0.2, 0.2), z])
     if plan.apse:
         stations.append([length + 0.775 * half_nave, rng.uniform(-0.3, 0.3), z])
+    if plan.furniture == "tables":
+        stations.append([length - 1.5, rng.uniform(-0.3, 0.3), 0.8 + z])  # on the stage
     if plan.aisle_width_m > 0:
         y_aisle = half_nave + plan.arcade_m + plan.aisle_width_m / 2
         n_aisle = max(int(np.ceil(length / 11.0)), 1)
