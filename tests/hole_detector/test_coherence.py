@@ -16,10 +16,10 @@ def half_plane_with_edge() -> tuple[np.ndarray, np.ndarray]:
     return points, np.abs(points[:, 1]) < 1e-9
 
 
-def run(points: np.ndarray, candidates: np.ndarray, **kw: int):
+def run(points: np.ndarray, candidates: np.ndarray, **kw: object):
     nbr = build_neighbourhood(points, 8)
     normals = np.tile([0.0, 0.0, 1.0], (len(points), 1))
-    return coherent_boundary(points, nbr, normals, candidates, **{"neighbours": 0, "max_iterations": 100, **kw})
+    return coherent_boundary(points, nbr, normals, candidates, **{"neighbours": 0, "max_iterations": 100, "rule": "both", **kw})
 
 
 def test_edge_points_bound_each_others_gaps() -> None:
@@ -76,3 +76,11 @@ def test_iteration_limit_stops_the_cascade() -> None:
     assert not result.converged
     assert result.iterations == 1
     assert result.boundary_mask.any()
+
+
+def test_either_rule_keeps_an_open_border() -> None:
+    points, _ = half_plane_with_edge()
+    side = border(points)
+    candidates = side["bottom"] | side["top"] | side["left"]
+    result = run(points, candidates, rule="either")
+    assert (result.boundary_mask == candidates).all()

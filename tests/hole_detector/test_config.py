@@ -44,3 +44,8 @@ def test_overrides_reach_every_field_through_load_config() -> None:
 def test_unknown_override_key_is_rejected() -> None:
     with pytest.raises(ConfigError):
         load_config(DetectorConfig, overrides=["k_nieghbours=12"])
+
+
+def test_unknown_coherence_rule_is_rejected() -> None:
+    with pytest.raises(ConfigError, match="coherence_rule"):
+        DetectorConfig(coherence_rule="most")

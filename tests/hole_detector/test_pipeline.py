@@ -42,9 +42,12 @@ def test_plate_without_holes_gives_none(plate) -> None:
 
 
 def test_closed_sphere_has_no_holes() -> None:
-    rng = np.random.default_rng(4)
-    v = rng.normal(size=(6000, 3))
-    result = detect_holes(v / np.linalg.norm(v, axis=1, keepdims=True))
+    n = 6000
+    i = np.arange(n) + 0.5
+    z = 1.0 - 2.0 * i / n
+    phi = np.pi * (1.0 + 5**0.5) * i + np.random.default_rng(4).normal(0.0, 0.01, n)
+    rho = np.sqrt(1.0 - z * z)
+    result = detect_holes(np.column_stack([rho * np.cos(phi), rho * np.sin(phi), z]))
     assert result.holes == ()
 
 
@@ -99,3 +102,16 @@ def test_result_reports_chosen_scale_and_stage_timings(make_annulus) -> None:
     assert result.params["min_hole_radius_m"] == pytest.approx(4.0 * result.params["spacing_m"])
     assert set(result.timings_s) == {"prepare", "neighbourhood", "probability", "coherence", "spanning_graph", "loops"}
     assert set(result.boundary_indices) <= set(result.candidate_indices)
+
+
+
+def test_two_holes_sharing_a_boundary_band_give_two_loops(make_annulus) -> None:
+    xy = make_annulus(hole_radius_m=0.0)[:, :2]
+    centres = np.array([[0.4, 0.5], [0.6, 0.5]])
+    keep = np.linalg.norm(xy[:, None, :] - centres[None], axis=2).min(axis=1) > 0.08
+    points = np.column_stack([xy[keep], np.zeros(keep.sum())])
+    many = detect_holes(points)
+    assert len(many.holes) == 2
+    found = np.sort([h.centroid_m[0] for h in many.holes])
+    assert np.allclose(found, [0.4, 0.6], atol=0.015)
+    assert len(detect_holes(points, DetectorConfig(max_loops_per_component=1)).holes) == 1

@@ -44,14 +44,19 @@ def coherent_boundary(
     *,
     neighbours: int,
     max_iterations: int,
+    rule: str = "both",
 ) -> CoherenceResult:
-    """Iterate the gap-pair test over the candidates until nothing changes or the limit is hit."""
+    """Iterate the gap-pair test over the candidates until nothing changes or the limit is hit.
+
+    ``rule="both"`` is the paper's: both gap-bounding neighbours must still be candidates;
+    ``"either"`` keeps a candidate while at least one of them is.
+    """
     cand = np.flatnonzero(candidate_mask)
     keep = np.asarray(candidate_mask, dtype=np.bool_).copy()
     if cand.size == 0:
         return CoherenceResult(boundary_mask=keep, iterations=0, converged=True)
     pairs = gap_bounding_pairs(points_m, nbr, normals, cand, neighbours)
-    iterations, converged = _sweep(cand, pairs, keep, int(max_iterations))
+    iterations, converged = _sweep(cand, pairs, keep, int(max_iterations), rule == "both")
     return CoherenceResult(boundary_mask=keep, iterations=int(iterations), converged=bool(converged))
 
 
@@ -82,7 +87,9 @@ def _pairs_kernel(
 
 
 @nb.njit(cache=True)
-def _sweep(cand: np.ndarray, pairs: np.ndarray, keep: np.ndarray, max_iterations: int) -> tuple[int, bool]:
+def _sweep(
+    cand: np.ndarray, pairs: np.ndarray, keep: np.ndarray, max_iterations: int, need_both: bool
+) -> tuple[int, bool]:
     it = 0
     while it < max_iterations:
         it += 1
@@ -93,7 +100,13 @@ def _sweep(cand: np.ndarray, pairs: np.ndarray, keep: np.ndarray, max_iterations
                 continue
             a = pairs[t, 0]
             b = pairs[t, 1]
-            if a < 0 or not keep[a] or not keep[b]:
+            if a < 0:
+                drop = True
+            elif need_both:
+                drop = not keep[a] or not keep[b]
+            else:
+                drop = not keep[a] and not keep[b]
+            if drop:
                 keep[c] = False
                 changed = True
         if not changed:

@@ -37,12 +37,20 @@ class DetectorConfig:
     weight_shape: float = 0.2
     #: Boundary probability a point needs to become a boundary candidate (sec. 3.3).
     probability_threshold: float = 0.5
+    #: Coherence test (sec. 3.3.1): "both" gap-bounding neighbours must be candidates (the paper),
+    #: or "either" of them (keeps boundaries whose band has single missing points).
+    coherence_rule: str = "either"
     #: Neighbours (nearest first) used by the coherence angular-gap test (sec. 3.3.1); 0: all.
     coherence_neighbours: int = 0
     #: Upper bound on coherence sweeps (sec. 3.3.1).
     max_coherence_iterations: int = 200
     #: Candidate edges heavier than this are left out of the spanning graph (eq. 3.11).
     max_edge_weight: float = 3.0
+    #: Loops kept per spanning-graph component: 1 is the paper's (the longest); 0 keeps every
+    #: admissible loop sharing at most loop_overlap_fraction of its points with longer ones.
+    max_loops_per_component: int = 0
+    #: Largest share of a loop's points that may already belong to a longer kept loop.
+    loop_overlap_fraction: float = 0.2
     #: Smallest hole radius reported, sets e = 2 pi r / d (eq. 3.14); None: factor x spacing.
     min_hole_radius_m: float | None = None
     #: min_hole_radius_m = min_hole_spacing_factor x measured spacing when min_hole_radius_m is None.
@@ -73,6 +81,12 @@ class DetectorConfig:
             raise ConfigError(f"probability_threshold must be in [0, 1], got {self.probability_threshold}")
         if self.coherence_neighbours < 0 or self.coherence_neighbours == 1:
             raise ConfigError(f"coherence_neighbours must be 0 or >= 2, got {self.coherence_neighbours}")
+        if self.coherence_rule not in ("both", "either"):
+            raise ConfigError(f"coherence_rule must be 'both' or 'either', got {self.coherence_rule!r}")
+        if self.max_loops_per_component < 0:
+            raise ConfigError(f"max_loops_per_component must be >= 0, got {self.max_loops_per_component}")
+        if not 0.0 <= self.loop_overlap_fraction <= 1.0:
+            raise ConfigError(f"loop_overlap_fraction must be in [0, 1], got {self.loop_overlap_fraction}")
         if self.max_coherence_iterations < 0:
             raise ConfigError(f"max_coherence_iterations must be >= 0, got {self.max_coherence_iterations}")
         if not self.max_edge_weight > 0.0:

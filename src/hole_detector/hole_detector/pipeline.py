@@ -130,6 +130,7 @@ def detect_holes(
             candidates,
             neighbours=cfg.coherence_neighbours,
             max_iterations=cfg.max_coherence_iterations,
+            rule=cfg.coherence_rule,
         )
         if not coherence.converged:
             warnings.append(f"coherence stopped at the iteration limit ({cfg.max_coherence_iterations})")
@@ -142,6 +143,8 @@ def detect_holes(
             geometry.mean_distance_m,
             max_edge_weight=cfg.max_edge_weight,
             min_hole_radius_m=scale.min_hole_radius_m,
+            max_loops_per_component=cfg.max_loops_per_component,
+            loop_overlap_fraction=cfg.loop_overlap_fraction,
         )
     with stage("loops"):
         loops = extract_loops(graph)

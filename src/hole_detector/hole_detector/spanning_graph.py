@@ -6,6 +6,8 @@ a loop is kept when its loop (in edges) is at least e and longer than the compon
 loop; merging keeps the longer loop. The surviving loop of a final component is therefore its
 longest admissible loop (earliest edge on ties), which is what :func:`minimum_spanning_graph`
 computes: forest first, then every loop length from depths and lowest common ancestors.
+Beyond the paper, further loops of a component can be kept, longest first, while they share
+little with the loops already kept (several holes whose boundary bands touch).
 """
 
 from __future__ import annotations
@@ -29,7 +31,7 @@ __all__ = [
 
 @dataclass(frozen=True)
 class SpanningGraph:
-    """The MSG over the boundary points: a spanning forest plus at most one loop edge per component."""
+    """The MSG over the boundary points: a spanning forest plus its kept loop-closing edges."""
 
     #: Point indices of the graph nodes (the boundary points), ascending.
     nodes: np.ndarray
@@ -37,7 +39,7 @@ class SpanningGraph:
     component: np.ndarray
     #: Forest edges as point-index pairs, (m, 2).
     tree_edges: np.ndarray
-    #: One loop-closing edge per component that has a loop, as point-index pairs, (c, 2).
+    #: The kept loop-closing edges (one per component in the paper) as point-index pairs, (c, 2).
     loop_edges: np.ndarray
     #: Edges in each of those loops (tree path + the closing edge), (c,).
     loop_lengths: np.ndarray
@@ -82,8 +84,14 @@ def minimum_spanning_graph(
     *,
     max_edge_weight: float,
     min_hole_radius_m: float,
+    max_loops_per_component: int = 1,
+    loop_overlap_fraction: float = 0.2,
 ) -> SpanningGraph:
-    """Modified Kruskal over the boundary points' neighbourhood edges (sec. 3.3.2)."""
+    """Modified Kruskal over the boundary points' neighbourhood edges (sec. 3.3.2).
+
+    ``max_loops_per_component=1`` is the paper's MSG; 0 keeps every admissible loop that shares
+    at most ``loop_overlap_fraction`` of its points with longer kept loops.
+    """
     nodes = np.flatnonzero(boundary_mask).astype(np.int64)
     edges = candidate_edges(nbr, boundary_mask)
     weights = edge_weights(points_m, probability, mean_distance_m, edges)
@@ -105,15 +113,16 @@ def minimum_spanning_graph(
     e_min = min_loop_edges(min_hole_radius_m, mean_len)
     closing = le[~in_tree]
     loop_len = _loop_lengths(closing, depth, up)
-    best_edge, best_len = _best_loops(closing, loop_len, comp, int(comp.max()) + 1 if comp.size else 0, e_min)
-    has = best_edge >= 0
-    loop_edges = closing[best_edge[has]] if closing.size else np.empty((0, 2), dtype=np.int64)
+    admissible = np.flatnonzero(loop_len >= e_min)
+    order = admissible[np.lexsort((admissible, -loop_len[admissible]))]
+    chosen = _select_loops(closing, order, comp, depth, up[0], int(max_loops_per_component), float(loop_overlap_fraction))
+    loop_edges = closing[chosen] if chosen.size else np.empty((0, 2), dtype=np.int64)
     return SpanningGraph(
         nodes=nodes,
         component=comp,
         tree_edges=nodes[tree] if tree.size else np.empty((0, 2), dtype=np.int64),
         loop_edges=nodes[loop_edges] if loop_edges.size else np.empty((0, 2), dtype=np.int64),
-        loop_lengths=best_len[has],
+        loop_lengths=loop_len[chosen],
         mean_edge_length_m=mean_len,
         min_loop_edges=e_min,
         edge_count=int(edges.shape[0]),
@@ -257,17 +266,63 @@ def _loop_lengths(closing: np.ndarray, depth: np.ndarray, up: np.ndarray) -> np.
 
 
 @nb.njit(cache=True)
-def _best_loops(
-    closing: np.ndarray, loop_len: np.ndarray, comp: np.ndarray, n_comp: int, e_min: int
-) -> tuple[np.ndarray, np.ndarray]:
-    best = np.full(n_comp, -1, dtype=np.int64)
-    best_len = np.zeros(n_comp, dtype=np.int64)
-    for t in range(closing.shape[0]):
-        length = loop_len[t]
-        if length < e_min:
+def _select_loops(
+    closing: np.ndarray,
+    order: np.ndarray,
+    comp: np.ndarray,
+    depth: np.ndarray,
+    parent: np.ndarray,
+    max_per_component: int,
+    overlap: float,
+) -> np.ndarray:
+    """Closing edges kept, taken longest loop first: per-component cap, little overlap with kept loops."""
+    n = depth.shape[0]
+    used = np.zeros(n, dtype=np.bool_)
+    kept = np.zeros(n, dtype=np.int64) if n else np.zeros(1, dtype=np.int64)
+    out = np.empty(order.shape[0], dtype=np.int64)
+    w = 0
+    for t in order:
+        a = closing[t, 0]
+        b = closing[t, 1]
+        c = comp[a]
+        if max_per_component > 0 and kept[c] >= max_per_component:
             continue
-        c = comp[closing[t, 0]]
-        if length > best_len[c]:
-            best_len[c] = length
-            best[c] = t
-    return best, best_len
+        total = 0
+        shared = 0
+        x = a
+        y = b
+        while depth[x] > depth[y]:
+            total += 1
+            shared += used[x]
+            x = parent[x]
+        while depth[y] > depth[x]:
+            total += 1
+            shared += used[y]
+            y = parent[y]
+        while x != y:
+            total += 2
+            shared += used[x] + used[y]
+            x = parent[x]
+            y = parent[y]
+        total += 1
+        shared += used[x]
+        if shared > overlap * total:
+            continue
+        x = a
+        y = b
+        while depth[x] > depth[y]:
+            used[x] = True
+            x = parent[x]
+        while depth[y] > depth[x]:
+            used[y] = True
+            y = parent[y]
+        while x != y:
+            used[x] = True
+            used[y] = True
+            x = parent[x]
+            y = parent[y]
+        used[x] = True
+        kept[c] += 1
+        out[w] = t
+        w += 1
+    return out[:w].copy()
