@@ -55,6 +55,23 @@ def path_to_poses(msg: Path) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.fl
     return pos, yaw, stamps
 
 
+def _stop_indices(pos: npt.NDArray[np.float64], t: npt.NDArray[np.float64], slow_mps: float = 0.1) -> npt.NDArray[np.int64]:
+    """Samples where the path comes to rest (first sample of each rest), neither end included."""
+    step = np.linalg.norm(np.diff(pos, axis=0), axis=1) / np.diff(t)
+    before = np.concatenate([[np.inf], step])
+    after = np.concatenate([step, [np.inf]])
+    score = before + after
+    prev = np.concatenate([[np.inf], score[:-1]])
+    nxt = np.concatenate([score[1:], [np.inf]])
+    slow = (score < 2.0 * slow_mps) & (score <= prev) & (score <= nxt)
+    slow[[0, -1]] = False
+    rest = np.flatnonzero(slow)
+    if len(rest) == 0:
+        return rest
+    first = np.concatenate([[True], np.diff(rest) > 1])
+    return rest[first]
+
+
 def path_to_trajectory(msg: Path) -> Trajectory:
     """Rebuild a trajectory from a stamped Path: velocities by central differences, yaw unwrapped."""
     pos, yaw, stamps = path_to_poses(msg)
@@ -66,8 +83,7 @@ def path_to_trajectory(msg: Path) -> Trajectory:
     yaw = np.unwrap(yaw)
     vel = np.gradient(pos, t, axis=0)
     acc = np.gradient(vel, t, axis=0)
-    still = np.linalg.norm(vel, axis=1) < 1e-3
-    stops = t[np.flatnonzero(np.diff(still.astype(np.int8)) == 1) + 1] if still.any() else np.empty(0)
+    stops = t[_stop_indices(pos, t)]
     return Trajectory(
         times_s=t,
         positions_m=pos,

@@ -97,7 +97,6 @@ def mission_from_trajectory(
     waypoints ``spacing_m`` apart stay within the trajectory's clearance on gentle curves.
     """
     pos, yaws = trajectory.positions_m, trajectory.yaws_rad
-    speed = np.linalg.norm(trajectory.velocities_mps, axis=1)
     stops = np.zeros(len(pos), dtype=bool)
     for t in trajectory.viewpoint_times_s:
         stops[int(np.argmin(np.abs(trajectory.times_s - t)))] = True
@@ -112,7 +111,7 @@ def mission_from_trajectory(
     items = []
     for k in keep:
         ned = frame.map_to_ned(pos[k])
-        is_vp = bool(stops[k]) and speed[k] < 1e-3
+        is_vp = bool(stops[k])
         items.append(
             MissionWaypoint(
                 north_m=float(ned[0]),
