@@ -416,7 +416,7 @@ class Sitl:
         if not np.isfinite(hits.distance_m[0]):
             return math.inf
         floor_z = origin[2] - hits.distance_m[0]
-        return -(floor_z - self.config.spawn_map_m[2]) - self.config.vehicle.rest_height_m
+        return float(self.config.spawn_map_m[2] - floor_z - self.config.vehicle.rest_height_m)
 
     def _check_collision(self) -> None:
         if self.mesh is None or self.commander.crashed:
