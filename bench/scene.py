@@ -91,7 +91,7 @@ def ray_throughput(n_rays: int, n_peer: int) -> dict[str, float]:
     agree = float(np.mean(np.isclose(peer_dist, ours_sub, atol=1e-3) | (np.isinf(peer_dist) & np.isinf(ours_sub))))
     return {"rays": n_rays, "ours_rays_per_s": n_rays / ours_s, "peer": "numpy brute-force Moller-Trumbore",
             "peer_rays": len(sub), "peer_rays_per_s": len(sub) / peer_s, "agreement": agree,
-            "triangles": int(len(building.triangles))}
+            "triangles": len(building.triangles)}
 
 
 def main() -> int:
