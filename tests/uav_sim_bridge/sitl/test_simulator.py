@@ -218,3 +218,26 @@ def test_set_message_interval_changes_stream_rates(sitl_factory):
             seen[msg.get_type()] += 1
     assert seen["ATTITUDE"] == 0
     assert 17 <= seen["LOCAL_POSITION_NED"] <= 23  # 5 Hz of sim time over 4 sim seconds
+
+
+def test_mission_start_flies_takeoff_waypoint_with_yaw_and_land_then_disarms(sitl_factory):
+    sim, client = sitl_factory(speed_factor=8.0)
+    geo = GeodeticReference(sim.config.home_lat_deg, sim.config.home_lon_deg, sim.config.home_alt_m)
+    lat, lon, _ = geo.ned_to_geodetic(3.0, 2.0, 0.0)
+    lat_e7, lon_e7 = round(lat * 1e7), round(lon * 1e7)
+    frame = mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT
+
+    def item(seq, command, p1, p2, p4, x, y, z):
+        return mavlink.MAVLink_mission_item_int_message(1, 1, seq, frame, command, int(seq == 0), 1, p1, p2, 0.0,
+                                                        p4, x, y, z, mavlink.MAV_MISSION_TYPE_MISSION)
+
+    items = [item(0, mavlink.MAV_CMD_NAV_TAKEOFF, 0.0, 0.0, math.nan, 0, 0, 2.0),
+             item(1, mavlink.MAV_CMD_NAV_WAYPOINT, 1.0, 0.3, 45.0, lat_e7, lon_e7, 2.0),
+             item(2, mavlink.MAV_CMD_NAV_LAND, 0.0, 0.0, math.nan, lat_e7, lon_e7, 0.0)]
+    assert _upload(client, items).type == mavlink.MAV_MISSION_ACCEPTED
+    assert client.command(mavlink.MAV_CMD_MISSION_START, 0) == mavlink.MAV_RESULT_ACCEPTED  # arms, as PX4
+    assert [client.wait("MISSION_ITEM_REACHED", 20.0).seq for _ in items] == [0, 1, 2]
+    client.saw_text("Disarmed by auto disarm on land", 10.0)
+    n, e, _ = sim.vehicle.p
+    assert math.hypot(n - 3.0, e - 2.0) < 0.3
+    assert math.degrees(sim.vehicle.true_state().yaw_rad) == pytest.approx(45.0, abs=3.0)
