@@ -97,3 +97,13 @@ def test_a_loaded_mesh_gets_automatic_stations_on_its_floor(tmp_path: Path) -> N
     assert np.all((stations[:, :2] > 0.4) & (stations[:, :2] < 9.6))
     assert meta["spawn"][2] == pytest.approx(0.0)
     assert meta["holes"] >= 1
+
+
+def test_yaml_settings_beat_the_kind_defaults(tmp_path: Path) -> None:
+    (tmp_path / "s.yaml").write_text("scanner:\n  angular_step_deg: 1.5\n  spacing_m: 0.1\n")
+    code = main(["scene", "--kind", "chapel", "--config", str(tmp_path / "s.yaml"), "--set", "scanner.spacing_m=0.2",
+                 "--set", "truth.sample_spacing_m=0.1", "--out", str(tmp_path / "o"), "--quiet"])
+    assert code == 0
+    scanner = json.loads((tmp_path / "o" / "scene.json").read_text())["config"]["scanner"]
+    assert scanner["angular_step_deg"] == 1.5  # YAML over the chapel's 0.35
+    assert scanner["spacing_m"] == 0.2  # --set over YAML

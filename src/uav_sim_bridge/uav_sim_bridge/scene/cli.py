@@ -7,8 +7,9 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import yaml
 from holefill.errors import ConfigError
-from holefill.params import load_config
+from holefill.params import flatten, load_config
 from holefill.progress import Progress
 
 from uav_sim_bridge.scene.building import KINDS
@@ -16,6 +17,15 @@ from uav_sim_bridge.scene.errors import SceneError
 from uav_sim_bridge.scene.pipeline import SceneConfig, build_scene, kind_defaults, write_scene
 
 __all__ = ["SceneCommand"]
+
+
+def _read_yaml(path: Path) -> dict[str, object]:
+    """The YAML settings file as a mapping (errors are reported by ``load_config``)."""
+    try:
+        document = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except (OSError, yaml.YAMLError):
+        return {}
+    return document if isinstance(document, dict) else {}
 
 
 def _station(text: str) -> tuple[float, float, float]:
@@ -38,7 +48,8 @@ class SceneCommand:
         parser.add_argument("--mesh", type=Path, help="survey this mesh (PLY/OBJ/STL/DAE) instead of a procedural one")
         parser.add_argument("--station", type=_station, action="append", metavar="X,Y,Z",
                             help="TLS station in metres (repeat); default: the building's own or automatic")
-        parser.add_argument("--config", type=Path, help="YAML with scanner.* / truth.* settings")
+        parser.add_argument("--config", type=Path,
+                            help="YAML with scanner.* / truth.* settings (beats the kind's defaults, --set beats both)")
         parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                             help="override a setting, e.g. scanner.angular_step_deg=0.3")
         parser.add_argument("--png", action="store_true", help="also write DIR/scene.png")
@@ -47,7 +58,8 @@ class SceneCommand:
     def run(self, args: argparse.Namespace) -> int:
         """Build and write the scene; prints a one-line summary."""
         kind = "mesh" if args.mesh is not None else args.kind
-        defaults = [f"{k}={v}" for k, v in kind_defaults(kind).items()]
+        in_yaml = set(flatten(_read_yaml(args.config))) if args.config is not None else set()
+        defaults = [f"{k}={v}" for k, v in kind_defaults(kind).items() if k not in in_yaml]
         try:
             cfg = load_config(SceneConfig, yaml_path=args.config,
                               overrides=[f"kind={kind}", f"seed={args.seed}", *defaults, *args.overrides])
