@@ -114,9 +114,10 @@ class _Recording:
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
 
-        from uav_sim_bridge.flight.recorder import RecorderConfig, ScanRecorder
+        from uav_sim_bridge.flight.recorder import RecorderConfig, ScanRecorder, tune_allocator_for_large_messages
         from uav_sim_bridge.flight.recorder_node import DEFAULT_TOPICS, message_class, qos_for
 
+        tune_allocator_for_large_messages()
         self.recorder = ScanRecorder(out, RecorderConfig(chunk_period_s=chunk_period_s))
         self.recorder.open()
         self._context = rclpy.Context()

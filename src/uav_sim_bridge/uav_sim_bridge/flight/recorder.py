@@ -9,6 +9,7 @@ complete chunk can be read back; :func:`recover_recording` rebuilds such a trunc
 
 from __future__ import annotations
 
+import ctypes
 import os
 import shutil
 import threading
@@ -25,7 +26,14 @@ from rosbags.typesys import Stores, get_typestore
 
 from uav_sim_bridge.flight.errors import RecordingError
 
-__all__ = ["RecorderConfig", "RecordingStats", "RecoveryReport", "ScanRecorder", "recover_recording"]
+__all__ = [
+    "RecorderConfig",
+    "RecordingStats",
+    "RecoveryReport",
+    "ScanRecorder",
+    "recover_recording",
+    "tune_allocator_for_large_messages",
+]
 
 _TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 
@@ -55,6 +63,23 @@ class RecordingStats:
     def total_messages(self) -> int:
         """All messages written."""
         return sum(self.messages.values())
+
+
+def tune_allocator_for_large_messages(threshold_bytes: int = 256 << 20) -> bool:
+    """Keep multi-megabyte buffers on the glibc heap instead of fresh mmaps (process-wide).
+
+    The rosbags writer copies each message through several new BytesIO buffers; above glibc's
+    mmap threshold every one of them is a fresh mapping that page-faults on first touch, which
+    made 1.3 MB LiDAR scans write at ~80/s here instead of ~300/s. Returns False off glibc.
+    """
+    try:
+        libc = ctypes.CDLL("libc.so.6")
+        m_trim_threshold, m_mmap_threshold = -1, -3
+        return bool(libc.mallopt(m_mmap_threshold, threshold_bytes)) and bool(
+            libc.mallopt(m_trim_threshold, threshold_bytes)
+        )
+    except (OSError, AttributeError):
+        return False
 
 
 def _mcap_file(bag_dir: Path) -> Path:

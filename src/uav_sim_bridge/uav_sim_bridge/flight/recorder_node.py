@@ -22,7 +22,7 @@ from holefill.qos import LATCHED_QOS, STATE_QOS, STREAM_QOS
 from rclpy.node import Node
 
 from uav_sim_bridge.flight.errors import RecordingError
-from uav_sim_bridge.flight.recorder import RecorderConfig, ScanRecorder
+from uav_sim_bridge.flight.recorder import RecorderConfig, ScanRecorder, tune_allocator_for_large_messages
 
 __all__ = ["DEFAULT_TOPICS", "LATCHED_TOPICS", "RecorderNode", "RecorderNodeConfig", "main", "message_class"]
 
@@ -112,4 +112,5 @@ def _sigterm(_signum: int, _frame: FrameType | None) -> None:
 def main(args: Sequence[str] | None = None) -> int:
     """Console entry point ``scan_recorder_node``."""
     signal.signal(signal.SIGTERM, _sigterm)
+    tune_allocator_for_large_messages()
     return run_node(RecorderNode, args)
