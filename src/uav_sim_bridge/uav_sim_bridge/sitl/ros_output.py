@@ -32,7 +32,9 @@ class RosOutput:
     def __init__(self, args: Sequence[str] | None = None, node_name: str = "uav_sitl") -> None:
         self._args = list(args) if args is not None else None
         self._node_name = node_name
+        # one lock per publisher: the sim thread never waits for a scan being published
         self._lock = threading.Lock()
+        self._scan_lock = threading.Lock()
         self.published_scans = 0
         self.published_odometry = 0
 
@@ -56,7 +58,7 @@ class RosOutput:
 
     def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
                  tb: TracebackType | None) -> None:
-        with self._lock:
+        with self._lock, self._scan_lock:
             self.node.destroy_node()
             self.context.try_shutdown()
 
@@ -100,6 +102,6 @@ class RosOutput:
         """One scan as PointCloud2 in the sensor frame, stamped with the scan's sim time."""
         msg = to_pointcloud2(scan.points_sensor_m, frame_id=LIDAR_FRAME, stamp_ns=scan.stamp_ns,
                              fields={"intensity": scan.intensity, "ring": scan.ring})
-        with self._lock:
+        with self._scan_lock:
             self._points.publish(msg)
             self.published_scans += 1
