@@ -84,3 +84,22 @@ def test_lidar_and_ground_truth_topics_share_the_sim_clock(ros_domain, ros_probe
         assert len(points) > 100
         assert np.linalg.norm(points, axis=1).max() <= 5.0 + 0.1
         assert abs(stamp - time.time_ns()) < 600e9
+
+
+def test_arguments_build_the_config_and_scene_spawn_is_the_default(tmp_path):
+    from uav_sim_bridge.sitl.__main__ import build_parser, config_from_args
+
+    mesh = _scene(tmp_path)
+    args = build_parser().parse_args(["--mesh", str(mesh), "--speed-factor", "7", "--home", "50,14.4,300",
+                                      "--ports", "14540:14580,14550", "--param", "COM_OF_LOSS_T=2.5",
+                                      "--lidar-columns", "512", "--lidar-range-m", "3", "--wind-ned", "1,2,0"])
+    cfg = config_from_args(args)
+    assert cfg.spawn_map_m == (1.0, 1.0, 0.0)
+    assert (cfg.home_lat_deg, cfg.home_lon_deg, cfg.home_alt_m) == (50.0, 14.4, 300.0)
+    assert [(link.remote_port, link.local_port) for link in cfg.links] == [(14540, 14580), (14550, 0)]
+    assert cfg.param_overrides == (("COM_OF_LOSS_T", 2.5),)
+    assert cfg.lidar is not None and cfg.lidar.columns == 512 and cfg.lidar.max_range_m == 3.0
+    assert cfg.vehicle.wind_ned_mps == (1.0, 2.0, 0.0)
+    assert cfg.speed_factor == 7.0
+    explicit = config_from_args(build_parser().parse_args(["--mesh", str(mesh), "--spawn", "2,3,0"]))
+    assert explicit.spawn_map_m == (2.0, 3.0, 0.0)
