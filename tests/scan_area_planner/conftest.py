@@ -129,3 +129,9 @@ def default_room() -> Room:
 def box_factory() -> Callable[[tuple[float, float, float]], npt.NDArray[np.float64]]:
     """Points on the faces of a box at the origin: ``box_factory((sx, sy, sz))``."""
     return box_surfaces
+
+
+@pytest.fixture
+def loop_factory() -> Callable[..., npt.NDArray[np.float64]]:
+    """Ordered loop around an axis-aligned wall rectangle: ``loop_factory(corner, opposite)``."""
+    return rectangle_loop

@@ -155,3 +155,18 @@ def test_floor_hole_a_level_lidar_cannot_frame_whole_is_halved_until_it_can(room
     assert all(2 * c.rectangle.half_width_m <= 0.8 + 1e-9 for c in plan.clusters)
     covered = sum(4 * r.rectangle.half_width_m * r.rectangle.half_height_m for r in plan.rectangles)
     assert covered == pytest.approx(1.6 * 1.6)
+
+
+def test_viewpoints_keep_clear_of_other_holes_unscanned_surfaces(default_room, loop_factory):
+    # an unscanned panel standing in the room (x = 8): the cloud holds only its rim
+    panel = loop_factory((8.0, 1.5, 0.6), (8.0, 6.0, 2.6))
+    cloud = np.vstack([default_room.points_m, panel])
+    rim_only = plan_scan_areas(_holes(default_room), cloud, LIDAR, PARAMS)
+    plan = plan_scan_areas([*_holes(default_room), HoleInput(1, panel)], cloud, LIDAR, PARAMS)
+    panel_rect = next(r.rectangle for r in plan.rectangles if r.hole_id == 1)
+    (unaware,) = rim_only.clusters
+    assert (panel_rect.distance_m(unaware.positions_m) < PARAMS.clearance_m).any()
+    aware = [c for c in plan.clusters if c.hole_id == 0]
+    assert aware
+    for cluster in aware:
+        assert (panel_rect.distance_m(cluster.positions_m) >= PARAMS.clearance_m).all()

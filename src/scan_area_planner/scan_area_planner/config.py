@@ -81,6 +81,8 @@ class PlannerConfig:
     A footprint rectangle none of whose samples the sensor can frame (e.g. a floor patch under
     a level LiDAR) or whose region is empty is halved along each side longer than
     ``2 * min_split_m``, at most ``max_split_depth`` times.
+    A viewpoint keeps ``clearance_m + clearance_margin_m`` from every cloud point: the margin
+    covers range noise and the gaps between points, where the true surface may lie closer.
     ``obstacle_checks=False`` reproduces the thesis, which assumed no obstacles: samples are
     then filtered by the geofence only (no clearance, free-space, FOV or occlusion checks).
     ``free_space_seed_m`` is empty (take the largest free component) or a point inside the
@@ -91,6 +93,7 @@ class PlannerConfig:
     d_max_m: float = 3.0
     min_incidence_deg: float = 30.0
     clearance_m: float = 0.5
+    clearance_margin_m: float = 0.05
     sample_spacing_m: float = 0.75
     interior_layers: int = 1
     boundary_margin_m: float = 0.05
@@ -121,6 +124,8 @@ class PlannerConfig:
             raise ValueError(f"min_incidence_deg must be in (0, 90), got {self.min_incidence_deg}")
         if self.clearance_m < 0.0:
             raise ValueError(f"clearance_m must be >= 0, got {self.clearance_m}")
+        if self.clearance_margin_m < 0.0:
+            raise ValueError(f"clearance_margin_m must be >= 0, got {self.clearance_margin_m}")
         if self.boundary_margin_m < 0.0:
             raise ValueError(f"boundary_margin_m must be >= 0, got {self.boundary_margin_m}")
         if self.interior_layers < 0:

@@ -240,6 +240,7 @@ def plan_scan_areas(
     reports: list[HolePlaneReport] = []
     infeasible: list[Infeasible] = []
     pending: list[tuple[int, int, Rectangle, npt.NDArray[np.float64] | None, int]] = []
+    unscanned: list[Rectangle] = []
     for hole in holes:
         boundary = np.asarray(hole.boundary_m, dtype=np.float64)
         if boundary.ndim != 2 or boundary.shape[1] != 3 or not np.all(np.isfinite(boundary)):
@@ -265,6 +266,7 @@ def plan_scan_areas(
             normal = orient_open_side(segment.plane.point_m, segment.plane.normal, occupancy, params)
             planes.append(Plane(point_m=segment.plane.point_m, normal=normal))
             rect = bounding_rectangle(segment.points_m, segment.plane.point_m, normal, min_size_m=params.min_rectangle_m)
+            unscanned.append(rect)
             loop = segment.points_m if fitted.planar else None
             for tile in split_rectangle(rect, footprint_w, footprint_h, loop):
                 pending.append((hole.hole_id, index, tile, loop, 0))
@@ -289,7 +291,7 @@ def plan_scan_areas(
         batch, pending = pending, []
         found_all = filter_batch(
             [sample_candidates(item[2], params) for item in batch], [item[2] for item in batch],
-            sensor, params, occupancy,
+            sensor, params, occupancy, unscanned,
         )
         for (hole_id, plane_index, rect, loop, depth), found in zip(batch, found_all, strict=True):
             n_sampled += found.n_sampled

@@ -42,6 +42,13 @@ class Rectangle:
         """Points a viewpoint must see: the four corners and the centre (5 x 3)."""
         return np.vstack([self.corners_m, self.center_m])
 
+    def distance_m(self, points_m: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+        """Euclidean distance from each point to the (filled) rectangle."""
+        local = self.to_local(np.atleast_2d(points_m))
+        du = np.maximum(np.abs(local[:, 0]) - self.half_width_m, 0.0)
+        dv = np.maximum(np.abs(local[:, 1]) - self.half_height_m, 0.0)
+        return np.sqrt(du * du + dv * dv + local[:, 2] ** 2)
+
     def to_local(self, points_m: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
         """Map ENU points to rectangle coordinates (along u, along v, height above the plane)."""
         return (points_m - self.center_m) @ self.basis.T

@@ -8,10 +8,12 @@ rectangles from one place (thesis Fig. 4.9).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
+from scipy.spatial import cKDTree
 
 from scan_area_planner.config import PlannerConfig, SensorModel
 from scan_area_planner.occupancy import OccupancyMap
@@ -26,6 +28,7 @@ __all__ = [
     "filter_batch",
     "filter_candidates",
     "limits_of",
+    "near_unscanned",
     "sample_candidates",
     "share_between",
     "slab_of",
@@ -93,14 +96,38 @@ def filter_candidates(
     return filter_batch([samples_m], [rect], sensor, config, occupancy)[0]
 
 
+def near_unscanned(
+    points_m: npt.NDArray[np.float64], unscanned: Sequence[Rectangle], clearance_m: float
+) -> npt.NDArray[np.bool_]:
+    """Whether each point lies closer than ``clearance_m`` to one of the hole rectangles.
+
+    Holes are surfaces the cloud misses, so the cloud's clearance test cannot see them.
+    """
+    near = np.zeros(len(points_m), dtype=bool)
+    if not len(points_m) or not unscanned:
+        return near
+    tree = cKDTree(points_m)
+    for rect in unscanned:
+        reach = float(np.hypot(rect.half_width_m, rect.half_height_m)) + clearance_m
+        idx = np.asarray(tree.query_ball_point(rect.center_m, reach), dtype=np.int64)
+        if len(idx):
+            near[idx[rect.distance_m(points_m[idx]) < clearance_m]] = True
+    return near
+
+
 def filter_batch(
     samples: list[npt.NDArray[np.float64]],
     rects: list[Rectangle],
     sensor: SensorModel,
     config: PlannerConfig,
     occupancy: OccupancyMap,
+    unscanned: Sequence[Rectangle] = (),
 ) -> list[CandidateSet]:
-    """:func:`filter_candidates` for many rectangles at once (one vectorised pass per check)."""
+    """:func:`filter_candidates` for many rectangles at once (one vectorised pass per check).
+
+    ``unscanned`` are the rectangles of every hole: the clearance test keeps away from them
+    as well as from the cloud.
+    """
     n_rects = len(rects)
     counts = np.array([len(s) for s in samples], dtype=np.int64)
     pos = np.vstack(samples) if counts.sum() else np.empty((0, 3))
@@ -118,7 +145,9 @@ def filter_batch(
         fence = np.asarray(config.geofence_m)
         reject("geofence", ~np.all((pos >= fence[:3]) & (pos <= fence[3:]), axis=1))
     if config.obstacle_checks and keep.any():
-        reject("clearance", occupancy.too_close(pos[keep], config.clearance_m))
+        reach = config.clearance_m + config.clearance_margin_m
+        kept = pos[keep]
+        reject("clearance", occupancy.too_close(kept, reach) | near_unscanned(kept, unscanned, config.clearance_m))
     if config.obstacle_checks and keep.any():
         reject("outside_free_space", ~occupancy.in_free_space(pos[keep]))
     yaw, pitch = pointing(pos, centres[owner], sensor)
