@@ -19,6 +19,25 @@ from uav_sim_bridge.evaluation.demo import DemoSettings, run_demo
 from uav_sim_bridge.evaluation.errors import EvaluationError
 
 
+def _save(rows: list[dict], iterations: int) -> Path:
+    out = Path(__file__).resolve().parent / "results" / "demo.json"
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps({"targets": {"fill_after_round_1": 0.9, "fill_after_loop": 0.98, "seconds": 600},
+                               "iterations": iterations, "rows": rows}, indent=2) + "\n")
+    return out
+
+
+def _table(rows: list[dict]) -> None:
+    print(f"{'seed':>4} {'truth':>6} {'reach':>6} {'detect':>6} {'area_m2':>8} {'round1':>7} {'loop':>7} {'rounds':>6} {'flight_m':>8} {'time_s':>7}")
+    for r in rows:
+        if "error" in r:
+            print(f"{r['seed']:4d}  failed after {r['seconds']:.0f} s: {r['error'][:90]}")
+            continue
+        print(f"{r['seed']:4d} {r['truth_holes']:6d} {r['reachable_truth_holes']:6d} {r['holes_detected']:6d} "
+              f"{r['reachable_area_m2']:8.2f} {100 * r['fill_after_round_1']:6.1f}% {100 * r['fill_after_loop']:6.1f}% "
+              f"{r['rounds']:6d} {r['flight_m']:8.1f} {r['seconds']:7.0f}")
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
@@ -56,19 +75,9 @@ def main() -> int:
                 "seconds": time.perf_counter() - began,
             }
         )
-    print(f"{'seed':>4} {'truth':>6} {'reach':>6} {'detect':>6} {'area_m2':>8} {'round1':>7} {'loop':>7} {'rounds':>6} {'flight_m':>8} {'time_s':>7}")
-    for r in rows:
-        if "error" in r:
-            print(f"{r['seed']:4d}  failed after {r['seconds']:.0f} s: {r['error'][:90]}")
-            continue
-        print(f"{r['seed']:4d} {r['truth_holes']:6d} {r['reachable_truth_holes']:6d} {r['holes_detected']:6d} "
-              f"{r['reachable_area_m2']:8.2f} {100 * r['fill_after_round_1']:6.1f}% {100 * r['fill_after_loop']:6.1f}% "
-              f"{r['rounds']:6d} {r['flight_m']:8.1f} {r['seconds']:7.0f}")
-    out = Path(__file__).resolve().parent / "results" / "demo.json"
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps({"targets": {"fill_after_round_1": 0.9, "fill_after_loop": 0.98, "seconds": 600},
-                               "iterations": args.iterations, "rows": rows}, indent=2) + "\n")
-    print(f"wrote {out}")
+        _save(rows, args.iterations)
+    _table(rows)
+    print(f"wrote {_save(rows, args.iterations)}")
     return 0
 
 
