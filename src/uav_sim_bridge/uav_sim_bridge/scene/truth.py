@@ -261,8 +261,9 @@ def _interior(raycaster: MeshRaycaster, points_m: FloatArray, normals: FloatArra
 def _free_space(samples_m: FloatArray, stations_m: FloatArray, cfg: TruthConfig) -> tuple[FloatArray, float]:
     """Centres of the drone-reachable free voxels (clearance ``drone_radius_m``, linked to a station)."""
     voxel = cfg.voxel_m
-    lo = samples_m.min(axis=0) - 2 * voxel
-    hi = samples_m.max(axis=0) + np.array([2 * voxel, 2 * voxel, 0.0])  # no free space above a roofless model
+    # one voxel of margin (no clearance there), none above: the outside of a model is not free
+    lo = samples_m.min(axis=0) - voxel
+    hi = samples_m.max(axis=0) + np.array([voxel, voxel, 0.0])
     shape = np.floor((hi - lo) / voxel).astype(np.int64) + 1
     occupied = np.zeros(tuple(shape), dtype=bool)
     idx = np.floor((samples_m - lo) / voxel).astype(np.int64)
@@ -279,6 +280,21 @@ def _free_space(samples_m: FloatArray, stations_m: FloatArray, cfg: TruthConfig)
     reachable = np.isin(labels, sorted(seeds))
     centres = lo + (np.argwhere(reachable) + 0.5) * voxel
     return centres, voxel
+
+
+def _exposed_triangles(
+    raycaster: MeshRaycaster, free_m: FloatArray, n_triangles: int, seed: int, views: int = 1500, rays: int = 1500
+) -> npt.NDArray[np.bool_]:
+    """Triangles some reachable free point sees at all: omnidirectional casts from free voxels."""
+    rng = np.random.default_rng([seed, 11])
+    exposed = np.zeros(n_triangles, dtype=bool)
+    picks = free_m if len(free_m) <= views else free_m[np.sort(rng.choice(len(free_m), views, replace=False))]
+    directions = fibonacci_directions(rays)
+    for start in range(0, len(picks), 200):
+        origin = np.repeat(picks[start:start + 200], len(directions), axis=0)
+        hits = raycaster.cast(origin, np.tile(directions, (len(origin) // len(directions), 1)))
+        exposed[hits.triangle_id[hits.hit]] = True
+    return exposed
 
 
 def _reachable_samples(
@@ -347,8 +363,9 @@ def compute_truth(
 ) -> Truth:
     """The truth holes the survey from ``stations_m`` leaves on the mesh.
 
-    ``interior_test=False`` (for meshes whose normals do not face free space) keeps every
-    unseen sample as a hole candidate.
+    ``interior_test=False`` (for meshes whose normals do not face free space) replaces the
+    back-face test by exposure: only triangles that some reachable free point sees can hold holes
+    (so the outside of a model's shell is not a hole).
     """
     rc = raycaster if raycaster is not None else MeshRaycaster(vertices_m, triangles)
     stations = np.asarray(stations_m, dtype=np.float64).reshape(-1, 3)
@@ -357,10 +374,12 @@ def compute_truth(
     samples = sample_surface(vertices_m, triangles, cfg.sample_spacing_m)
     seen = _seen_by_stations(rc, samples, stations, scanner, cfg.visibility_tolerance_m)
     unseen_idx = np.flatnonzero(~seen)
+    free_m, _ = _free_space(samples.points_m, stations, cfg)
     if interior_test:
         interior = _interior(rc, samples.points_m[unseen_idx], samples.normals[unseen_idx])
     else:
-        interior = np.zeros(len(unseen_idx), dtype=bool)
+        exposed = _exposed_triangles(rc, free_m, len(np.asarray(triangles)), seed)
+        interior = ~exposed[samples.triangle[unseen_idx]]
     hole_idx = unseen_idx[~interior]
     link = cfg.link_factor * cfg.sample_spacing_m
     labels = _components(samples.points_m[hole_idx], samples.normals[hole_idx], link)
@@ -390,7 +409,6 @@ def compute_truth(
             b = np.unique(np.column_stack([sample_hole[hole_k[facing]], seen_j[facing]]), axis=0)
     boundary_hole, boundary_sample = b[:, 0], b[:, 1]
 
-    free_m, _ = _free_space(samples.points_m, stations, cfg)
     reach = np.zeros(len(pts), dtype=bool)
     starts = np.searchsorted(sample_hole, np.arange(len(ranked) + 1))
     for h in range(len(ranked)):
