@@ -275,7 +275,6 @@ class Sitl:
         self._thread: threading.Thread | None = None
         self._stop = threading.Event()
         self._done = threading.Event()
-        self._lock = threading.Lock()
         self._rates = {name: rate for name, rate in DEFAULT_RATES_HZ.items()}
         self._next_due = {name: 0.0 for name in self._rates}
         self._ground_down_m = self._ground_below(config.spawn_map_m, lift_m=0.5)
@@ -285,7 +284,6 @@ class Sitl:
         self._last_center: npt.NDArray[np.float64] | None = None
         self._battery_used = 0.0
         self.error: BaseException | None = None
-        self.listeners: list[Callable[[object], None]] = []
 
     # -- lifecycle -------------------------------------------------------------------------
     def __enter__(self) -> Sitl:
@@ -373,20 +371,19 @@ class Sitl:
                 elif delay < -cfg.max_lag_s:
                     anchor_wall, anchor_sim = time.monotonic(), t
                     self.stats.lag_resets += 1
-            with self._lock:
-                self._handle_incoming(t)
-                self.mission_transfer.poll(self._send)
-                est = self.vehicle.estimated_state()
-                setpoint = self.commander.update(t, est)
-                impact = self.vehicle.step(self._dt_s, setpoint, self._ground_down_m)
-                if impact > cfg.vehicle.crash_speed_mps and not self.commander.crashed:
-                    self._crash(f"hit the ground at {impact:.1f} m/s")
-                if self.commander.armed:
-                    self._battery_used += self._dt_s * (0.2 + 0.8 * self.vehicle.thrust_n / self.vehicle.max_thrust_n)
-                self._step += 1
-                if self._step % collision_every == 0:
-                    self._check_collision()
-                self._send_telemetry(t)
+            self._handle_incoming(t)
+            self.mission_transfer.poll(self._send)
+            est = self.vehicle.estimated_state()
+            setpoint = self.commander.update(t, est)
+            impact = self.vehicle.step(self._dt_s, setpoint, self._ground_down_m)
+            if impact > cfg.vehicle.crash_speed_mps and not self.commander.crashed:
+                self._crash(f"hit the ground at {impact:.1f} m/s")
+            if self.commander.armed:
+                self._battery_used += self._dt_s * (0.2 + 0.8 * self.vehicle.thrust_n / self.vehicle.max_thrust_n)
+            self._step += 1
+            if self._step % collision_every == 0:
+                self._check_collision()
+            self._send_telemetry(t)
             if t >= next_odom or t >= next_scan:
                 truth = self.ground_truth()
                 self.output.clock(truth.stamp_ns)
@@ -487,8 +484,6 @@ class Sitl:
         if self._server is None:
             return
         for link, msg in self._server.receive():
-            for listener in self.listeners:
-                listener(msg)
             try:
                 self._dispatch(link, msg, now_s)
             except (ValueError, TypeError, AttributeError, OverflowError) as exc:
