@@ -7,6 +7,7 @@ the shell, outward for solids), which the truth's interior test relies on.
 from __future__ import annotations
 
 from collections.abc import Callable, Iterable, Sequence
+from enum import IntEnum
 from itertools import pairwise
 
 import numpy as np
@@ -17,7 +18,7 @@ __all__ = ["ALBEDO", "Material", "MeshBuilder"]
 FloatArray = npt.NDArray[np.float64]
 
 
-class Material:
+class Material(IntEnum):
     """Material codes stored per triangle; they drive the survey's intensity."""
 
     FLOOR = 0
