@@ -119,8 +119,8 @@ def scans_to_map(recording: Recording, config: MergeConfig) -> MappedScans:
 
 
 def _voxel_keys(points: npt.NDArray[np.float64], voxel_m: float, origin: npt.NDArray[np.float64]) -> npt.NDArray[np.int64]:
-    cells = np.floor((points - origin) / voxel_m).astype(np.int64)
-    cells -= cells.min(axis=0) if len(cells) else 0
+    """One integer key per voxel; ``origin`` is at or below every point on each axis."""
+    cells = ((points - origin) * (1.0 / voxel_m)).astype(np.int64)
     dims = cells.max(axis=0) + 1 if len(cells) else np.ones(3, np.int64)
     return (cells[:, 0] * dims[1] + cells[:, 1]) * dims[2] + cells[:, 2]
 

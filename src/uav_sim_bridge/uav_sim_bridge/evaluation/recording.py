@@ -248,7 +248,6 @@ def read_recording(
     wanted = {lidar_topic, TRAJECTORY_TOPIC, WAYPOINTS_TOPIC, *pose_topics}
     counts: dict[str, int] = {}
     scans: list[LidarScan] = []
-    poses: dict[str, list[tuple[int, list[float]]]] = {t: [] for t in pose_topics}
     last_path: dict[str, Any] = {}
     bad_messages = 0
 
@@ -269,9 +268,13 @@ def read_recording(
                 truncated = True
                 yield from _iter_stream(file, issues)
 
+    raw_poses: dict[str, list[tuple[int, str, bytes]]] = {t: [] for t in pose_topics}
     for topic_raw, msgtype, log_ns, raw in sources():
         topic = topic_raw.lstrip("/")
         counts[topic] = counts.get(topic, 0) + 1
+        if topic in raw_poses:
+            raw_poses[topic].append((log_ns, msgtype, raw))
+            continue
         if topic not in wanted:
             continue
         try:
@@ -289,19 +292,24 @@ def read_recording(
                 issues.append(f"{topic}: {exc}")
                 continue
             scans.append(LidarScan(_stamp_ns(msg.header, log_ns), str(msg.header.frame_id), xyz))
-        elif topic in poses:
-            p, q = msg.pose.pose.position, msg.pose.pose.orientation
-            poses[topic].append((_stamp_ns(msg.header, log_ns), [p.x, p.y, p.z, q.x, q.y, q.z, q.w]))
         else:
             last_path[topic] = msg
+    chosen = next((t for t in pose_topics if raw_poses[t]), "")
+    pose_rows: list[tuple[int, list[float]]] = []
+    for log_ns, msgtype, raw in raw_poses.get(chosen, []):
+        try:
+            msg = typestore.deserialize_cdr(raw, msgtype)
+        except (SerdeError, KeyError, ValueError, IndexError) as exc:
+            bad_messages += 1
+            if bad_messages == 1:
+                issues.append(f"{chosen}: message that cannot be decoded as {msgtype!r}: {exc}")
+            continue
+        p, q = msg.pose.pose.position, msg.pose.pose.orientation
+        pose_rows.append((_stamp_ns(msg.header, log_ns), [p.x, p.y, p.z, q.x, q.y, q.z, q.w]))
     if bad_messages > 1:
         issues.append(f"{bad_messages} messages could not be decoded in all")
 
-    track = None
-    for topic in pose_topics:
-        if poses[topic]:
-            track = _track(topic, poses[topic])
-            break
+    track = _track(chosen, pose_rows) if pose_rows else None
     if not scans:
         issues.append(f"no LiDAR scans on {lidar_topic!r} (topics recorded: {_topic_list(counts)})")
     if track is None:
