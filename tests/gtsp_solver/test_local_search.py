@@ -61,10 +61,8 @@ def test_or_opt_keeps_one_node_per_cluster_and_improves() -> None:
 
 def test_local_search_reaches_a_local_optimum() -> None:
     instance, model, nbr, t = _model(8, 40)
-    dirty = np.ones(instance.n_clusters, dtype=bool)
     opt = ls.local_search(model.D, model.X, model.zin, t, model.members, model.offsets,
-                          model.cluster_of, nbr, model.eps, 3, dirty)
-    assert not dirty.any()
+                          model.cluster_of, nbr, model.eps, 3)
     instance.check_tour(opt)
     again = opt.copy()
     assert not ls.two_opt_pass(model.D, model.X, model.zin, again, model.cluster_of, nbr,
@@ -80,16 +78,6 @@ def test_cluster_distances_are_cheapest_edges_either_way() -> None:
     a, b = instance.clusters[1], instance.clusters[4]
     sub = instance.cost_matrix[np.ix_(a, b)]
     assert dist[1, 4] == min(sub.min(), instance.cost_matrix[np.ix_(b, a)].min())
-
-
-def test_changed_clusters_marks_only_new_adjacencies() -> None:
-    instance, model, _, t = _model(11, 10)
-    child = t.copy()
-    child[[3, 4]] = child[[4, 3]]
-    dirty = ls.changed_clusters(child, t, model.cluster_of, instance.n_clusters)
-    expected = {int(instance.cluster_of[v]) for v in child[1:7]}  # changed ones and neighbours
-    assert set(np.flatnonzero(dirty).tolist()) == expected
-    assert not ls.changed_clusters(np.roll(t, 3), t, model.cluster_of, instance.n_clusters).any()
 
 
 def test_ruin_recreate_returns_a_complete_tour() -> None:

@@ -15,8 +15,8 @@ import numpy as np
 from gtsp_solver.errors import InfeasibleError
 from gtsp_solver.instance import GtspInstance, Tour
 from gtsp_solver.local_search import (
-    changed_clusters,
     cluster_distances,
+    cluster_optimize,
     local_search,
     ruin_recreate,
     sequence_cost,
@@ -92,6 +92,9 @@ class SolveResult:
     restarts: int
     trace: tuple[tuple[float, float], ...] = field(default_factory=tuple)
 
+
+#: Mean cluster size above which the search starts from a seed tour (see ``solve``).
+_SEED_CLUSTER_SIZE = 10
 
 #: Above this many node pairs, coordinate clusters are ranked by centroid distance.
 _EXACT_PAIRS = 4.0e6
@@ -217,17 +220,35 @@ class _Memetic:
         mo = self.model
         return float(sequence_cost(mo.D, mo.X, mo.zin, t))
 
-    def improve(self, t: np.ndarray, *parents: np.ndarray) -> np.ndarray:
-        """Local optimum from ``t``, looking first only where it differs from all parents."""
+    def improve(self, t: np.ndarray) -> np.ndarray:
+        """Local optimum from ``t``."""
         mo = self.model
-        if parents:
-            dirty = np.ones(self.m, dtype=bool)
-            for parent in parents:
-                dirty &= changed_clusters(t, parent, mo.cluster_of, self.m)
-        else:
-            dirty = np.ones(self.m, dtype=bool)
         return local_search(mo.D, mo.X, mo.zin, t, mo.members, mo.offsets, mo.cluster_of,
-                            self.nbr, mo.eps, self.config.max_or_opt_len, dirty)
+                            self.nbr, mo.eps, self.config.max_or_opt_len)
+
+    def seed_tour(self) -> np.ndarray:
+        """A tour through one representative node per cluster (the most central one), ordered
+        by local search over the representatives alone, then given its best nodes by CO."""
+        mo = self.model
+        if mo.D.shape[0] > 0:
+            centrality = mo.D.sum(axis=0) + mo.D.sum(axis=1)
+        else:
+            centrality = np.zeros(mo.cluster_of.size)
+        reps = np.empty(self.m, dtype=np.int64)
+        n_real = mo.X.shape[0]
+        for c in range(self.m):
+            nodes = mo.members[mo.offsets[c]:mo.offsets[c + 1]]
+            if mo.D.shape[0] == 0 and nodes.size > 1 and (nodes < n_real).all():
+                pts = mo.X[nodes]
+                score = np.linalg.norm(pts - pts.mean(axis=0), axis=1)
+            else:
+                score = centrality[nodes]
+            reps[c] = nodes[int(np.argmin(score))]
+        singles = np.arange(self.m + 1, dtype=np.int64)
+        t = reps[self.rng.permutation(self.m)]
+        t = local_search(mo.D, mo.X, mo.zin, t, reps, singles, mo.cluster_of, self.nbr, mo.eps,
+                         self.config.max_or_opt_len)
+        return cluster_optimize(mo.D, mo.X, mo.zin, t, mo.members, mo.offsets, mo.cluster_of)
 
     def random_tour(self) -> np.ndarray:
         mo = self.model
@@ -312,14 +333,17 @@ def solve(instance: GtspInstance, config: SolverConfig | None = None) -> SolveRe
                            trace=((0.0, tour.cost),))
     deadline = t0 + cfg.time_limit_s
     target = -math.inf if cfg.target_cost is None else cfg.target_cost
+    # with large clusters (viewpoints) local search from scratch is dear: the population then
+    # grows from a seed tour by ruin and recreate instead of from random tours
+    grow_from_seed = model.members.size > _SEED_CLUSTER_SIZE * m
     t_ls = time.perf_counter()
-    best_t = run.improve(run.random_tour())
+    best_t = run.improve(run.seed_tour() if grow_from_seed else run.random_tour())
     best_c = run.cost(best_t)
     trace = [(time.perf_counter() - t0, best_c)]
     generations = 0
     restarts = 0
     pop_size = cfg.population_size
-    if cfg.max_generations is None:
+    if cfg.max_generations is None and grow_from_seed:
         # a population the time limit can afford: about 40 local searches per member
         t_ls = max(trace[0][0] - (t_ls - t0), 1e-6)
         pop_size = int(np.clip(cfg.time_limit_s / (40.0 * t_ls), 4, cfg.population_size))
@@ -334,7 +358,10 @@ def solve(instance: GtspInstance, config: SolverConfig | None = None) -> SolveRe
         pop = [best_t] if restarts == 0 or cfg.keep_best_on_restart else []
         while len(pop) < pop_size and not (
                 cfg.max_generations is None and time.perf_counter() >= deadline):
-            pop.append(run.improve(run.random_tour()))
+            if grow_from_seed and restarts == 0:
+                pop.append(run.improve(run.ruin(best_t)))
+            else:
+                pop.append(run.improve(run.random_tour()))
         costs = np.array([run.cost(t) for t in pop])
         stall = 0
         pop_best = float(costs.min())
@@ -348,11 +375,11 @@ def solve(instance: GtspInstance, config: SolverConfig | None = None) -> SolveRe
                 if run.rng.random() < cfg.crossover_fraction:
                     a = run.select(costs)
                     b = run.select(costs)
-                    child = run.improve(run.crossover(pop[a], pop[b]), pop[a], pop[b])
+                    child = run.improve(run.crossover(pop[a], pop[b]))
                 else:
                     parent = pop[run.select(costs)]
                     child = run.ruin(parent) if cfg.mutation == "ruin" else run.mutate(parent)
-                    child = run.improve(child, parent)
+                    child = run.improve(child)
                 c = run.cost(child)
                 if any(abs(c - other) <= model.eps for other in new_costs):
                     continue
