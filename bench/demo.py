@@ -66,6 +66,7 @@ def main() -> int:
                 "truth_holes": report["scene"]["truth_holes"],
                 "reachable_truth_holes": report["scene"]["reachable_truth_holes"],
                 "holes_detected": rounds[0]["holes_detected"] if rounds else report.get("last_round", {}).get("holes_detected", 0),
+                "truth_holes_found": (rounds[0].get("detection") or {}).get("found_holes") if rounds else None,
                 "reachable_area_m2": report["truth"]["reachable_area_m2"],
                 "fill_after_round_1": rounds[0].get("truth_fill_fraction", 0.0) if rounds else 0.0,
                 "fill_after_loop": report["truth"]["fill_fraction"],

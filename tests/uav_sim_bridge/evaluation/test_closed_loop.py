@@ -50,8 +50,12 @@ def _truth(wall) -> TruthSamples:
 def test_loop_refills_until_the_hole_is_gone(tmp_path: Path, wall) -> None:
     write_ply(tmp_path / "cloud.ply", wall.cloud_m)
     graph = FakeGraph(wall.truth_m, [0.5, 1.0, 1.0])
-    result = run_closed_loop(graph, tmp_path / "cloud.ply", wall.cloud_m, tmp_path, LoopConfig(max_rounds=4), truth=_truth(wall))
+    result = run_closed_loop(
+        graph, tmp_path / "cloud.ply", wall.cloud_m, tmp_path, LoopConfig(max_rounds=4), truth=_truth(wall),
+        score_detection=lambda loops: {"found_holes": len(loops), "eligible_holes": 1},
+    )
     report = result.to_dict()
+    assert [r["detection"]["found_holes"] for r in report["rounds"]] == [1, 1]
     assert [r["holes_detected"] for r in report["rounds"]] == [1, 1]
     assert report["stop_reason"] == "no hole left to fill"
     assert report["rounds"][0]["truth_fill_fraction"] == pytest.approx(0.5, abs=0.06)

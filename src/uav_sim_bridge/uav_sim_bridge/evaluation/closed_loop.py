@@ -82,6 +82,7 @@ class RoundResult:
     truth: TruthCoverage | None
     stop_reason: str | None
     timings_s: dict[str, float]
+    detection: dict[str, Any] | None = None
 
     def to_dict(self) -> dict[str, Any]:
         """The round's entry of ``report.json``."""
@@ -111,6 +112,8 @@ class RoundResult:
         if self.truth is not None:
             row["truth_fill_fraction"] = self.truth.fill_fraction
             row["truth_filled_area_m2"] = self.truth.filled_area_m2
+        if self.detection is not None:
+            row["detection"] = self.detection
         if self.stop_reason is not None:
             row["stop_reason"] = self.stop_reason
         return row
@@ -193,8 +196,12 @@ def run_closed_loop(
     *,
     truth: TruthSamples | None = None,
     note: Callable[[str], None] = lambda text: None,
+    score_detection: Callable[[list[DetectedLoop]], dict[str, Any]] | None = None,
 ) -> LoopResult:
-    """Run rounds until every hole is closed, none is plannable, or ``max_rounds`` pass."""
+    """Run rounds until every hole is closed, none is plannable, or ``max_rounds`` pass.
+
+    ``score_detection`` (e.g. the scene's scorer against the truth) rates each round's loops.
+    """
     current_cloud_path = cloud_path
     current_m = original_m
     scans_m = np.zeros((0, 3))
@@ -205,15 +212,18 @@ def run_closed_loop(
         timings: dict[str, float] = {}
         loops: list[DetectedLoop] = []
         plan: PlanSummary | None = None
+        detection: dict[str, Any] | None = None
         try:
             began = time.perf_counter()
             driver.publish_cloud(current_cloud_path)
             loops = driver.wait_holes(config.detect_timeout_s)
             timings["detect_s"] = time.perf_counter() - began
-            note(f"round {index}: {len(loops)} holes detected")
+            detection = score_detection(loops) if score_detection is not None else None
+            found = f" ({detection['found_holes']} of {detection['eligible_holes']} truth holes found)" if detection else ""
+            note(f"round {index}: {len(loops)} holes detected{found}")
             if not loops:
                 stop = "no hole left to fill"
-                rounds.append(RoundResult(index, 0, None, None, truth_now, stop, timings))
+                rounds.append(RoundResult(index, 0, None, None, truth_now, stop, timings, detection))
                 break
             began = time.perf_counter()
             plan = driver.wait_plan(config.plan_timeout_s)
@@ -221,7 +231,7 @@ def run_closed_loop(
             note(f"round {index}: {plan.clusters} clusters, {plan.viewpoints} viewpoints, {len(plan.waypoints_m)} waypoints")
             if plan.clusters == 0 or len(plan.waypoints_m) == 0:
                 stop = "no feasible viewpoint for the open holes"
-                rounds.append(RoundResult(index, len(loops), plan, None, truth_now, stop, timings))
+                rounds.append(RoundResult(index, len(loops), plan, None, truth_now, stop, timings, detection))
                 break
             round_dir = out_dir / f"round_{index}"
             round_dir.mkdir(parents=True, exist_ok=True)
@@ -233,7 +243,7 @@ def run_closed_loop(
         except EvaluationError as exc:
             stop = f"round {index} failed: {exc}"
             note(stop)
-            rounds.append(RoundResult(index, len(loops), plan, None, truth_now, stop, timings))
+            rounds.append(RoundResult(index, len(loops), plan, None, truth_now, stop, timings, detection))
             break
         evaluation = evaluate_recording(recording, current_m, loops, config.evaluation)
         scans_m = np.concatenate([scans_m, evaluation.scans_thin_m])
@@ -250,7 +260,7 @@ def run_closed_loop(
         )
         for issue in evaluation.issues:
             note(f"round {index}: {issue}")
-        rounds.append(RoundResult(index, len(loops), plan, evaluation, truth_now, None, timings))
+        rounds.append(RoundResult(index, len(loops), plan, evaluation, truth_now, None, timings, detection))
         if evaluation.mapped.scans_used == 0:
             stop = "the flight recorded no usable scan"
             break

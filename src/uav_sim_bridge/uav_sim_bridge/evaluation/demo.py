@@ -26,7 +26,7 @@ from uav_sim_bridge.evaluation.errors import EvaluationError
 from uav_sim_bridge.evaluation.launcher import GraphSettings, free_udp_ports, graph_nodes
 from uav_sim_bridge.evaluation.process_graph import NodeSpec, ProcessGraph, default_params_file
 from uav_sim_bridge.evaluation.report import write_html, write_json, write_png
-from uav_sim_bridge.evaluation.truth_io import load_truth
+from uav_sim_bridge.evaluation.truth_io import load_truth, truth_scorer
 
 __all__ = ["DemoCommand", "DemoSettings", "run_demo"]
 
@@ -89,6 +89,7 @@ def run_demo(settings: DemoSettings, progress: Progress) -> dict[str, Any]:
     with progress.stage("read cloud and truth"):
         original = read_points(cloud_path)
         truth = load_truth(scene)
+        scorer = truth_scorer(scene)
     spawn = tuple(float(v) for v in info["spawn"])
     mavlink_port, sitl_port = free_udp_ports(2)
     graph_settings = GraphSettings(
@@ -115,7 +116,9 @@ def run_demo(settings: DemoSettings, progress: Progress) -> dict[str, Any]:
         DdsGraphDriver(graph, recorder) as driver,
     ):
         with progress.stage("closed loop"):
-            result = run_closed_loop(driver, cloud_path.resolve(), original, out, loop, truth=truth, note=progress.note)
+            result = run_closed_loop(
+                driver, cloud_path.resolve(), original, out, loop, truth=truth, note=progress.note, score_detection=scorer
+            )
     report = _report(result, info, truth, time.perf_counter() - began)
     with progress.stage("report"):
         write_json(out / "report.json", report)

@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -13,7 +14,7 @@ from uav_sim_bridge.evaluation.errors import EvaluationError
 if TYPE_CHECKING:
     from uav_sim_bridge.scene.truth import Truth
 
-__all__ = ["load_truth", "truth_samples"]
+__all__ = ["load_truth", "truth_samples", "truth_scorer"]
 
 
 def truth_samples(truth: Truth) -> TruthSamples:
@@ -37,3 +38,22 @@ def load_truth(path: str | Path) -> TruthSamples:
         return truth_samples(SceneTruth.load(path))
     except SceneError as exc:
         raise EvaluationError(str(exc)) from None
+
+
+def truth_scorer(path: str | Path) -> Callable[[Sequence[tuple[int, np.ndarray]]], dict[str, Any]]:
+    """Detected loops -> the scene scorer's hole recall, loop precision and F1 against the truth."""
+    from uav_sim_bridge.scene.errors import SceneError
+    from uav_sim_bridge.scene.scoring import score_holes
+    from uav_sim_bridge.scene.truth import Truth as SceneTruth
+
+    try:
+        truth = SceneTruth.load(path)
+    except SceneError as exc:
+        raise EvaluationError(str(exc)) from None
+
+    def score(loops: Sequence[tuple[int, np.ndarray]]) -> dict[str, Any]:
+        scores = score_holes(truth, [loop for _, loop in loops]).as_dict()
+        scores.pop("matches")
+        return scores
+
+    return score
