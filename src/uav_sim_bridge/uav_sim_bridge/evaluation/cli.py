@@ -19,7 +19,7 @@ from uav_sim_bridge.evaluation.recording import (
     read_recording,
 )
 from uav_sim_bridge.evaluation.report import write_html, write_json, write_png
-from uav_sim_bridge.evaluation.truth_io import load_truth
+from uav_sim_bridge.evaluation.truth_io import load_truth, truth_scorer
 
 __all__ = ["EvaluateCommand", "summary_lines"]
 
@@ -95,6 +95,8 @@ class EvaluateCommand:
         with progress.stage("evaluate"):
             evaluation = evaluate_recording(recording, cloud, holes, config, truth=truth, detector=detector)
         report = evaluation.to_dict(config)
+        if args.truth is not None and evaluation.remaining_loops is not None:
+            report["redetect"]["truth_scores"] = truth_scorer(args.truth)(evaluation.remaining_loops)
         out = write_json(args.output, report)
         if args.merged is not None:
             from holefill.cloud_io import write_ply
