@@ -140,15 +140,15 @@ def main() -> int:
         began, cpu = time.perf_counter(), time.process_time()
         plan = plan_scan_areas(holes, occupancy, sensor, ours)
         warm_s, warm_cpu_s = time.perf_counter() - began, time.process_time() - cpu
-        began = time.perf_counter()
+        began, cpu = time.perf_counter(), time.process_time()
         peer = plan_scan_areas(holes, occupancy, sensor, thesis)
-        peer_s = time.perf_counter() - began
+        peer_s, peer_cpu_s = time.perf_counter() - began, time.process_time() - cpu
         rows.append({
             "seed": seed, "cloud_points": len(cloud), **prep,
             "ours": {"plan_s": cold_s, "plan_cpu_s": cold_cpu_s, "plan_warm_s": warm_s,
                      "plan_warm_cpu_s": warm_cpu_s, "timings_s": plan.timings_s,
                      **summarise(plan, len(holes)), "truth": truth_check(plan, raycaster, ours.clearance_m)},
-            "thesis": {"plan_warm_s": peer_s, **summarise(peer, len(holes)),
+            "thesis": {"plan_warm_s": peer_s, "plan_warm_cpu_s": peer_cpu_s, **summarise(peer, len(holes)),
                        "truth": truth_check(peer, raycaster, ours.clearance_m)},
         })
     scale: dict[str, Any] = {}
@@ -170,6 +170,7 @@ def main() -> int:
         scale = {"holes": len(hundred), "plan_s": cold_s, "plan_cpu_s": cold_cpu_s, "timings_s": plan.timings_s,
                  **summarise(plan, len(hundred)), "truth": truth_check(plan, raycaster, ours.clearance_m)}
 
+    print("plan s / cpu s: ours from the cloud (occupancy map included), thesis on the prebuilt map")
     print(f"{'seed':>4} {'method':>7} {'holes':>5} {'cov':>4} {'clus':>5} {'vps':>5} {'samp/h':>7} "
           f"{'plan s':>7} {'cpu s':>6} {'sees':>7} {'all5':>7} {'<clr':>5} {'in':>4}  rejected share (clr/free/fov/occ)")
     for r in rows:
@@ -180,7 +181,7 @@ def main() -> int:
             plan_s = m.get("plan_s", m["plan_warm_s"])
             print(f"{r['seed']:>4} {name:>7} {m['holes']:>5} {m['holes_with_clusters']:>4} {m['clusters']:>5} "
                   f"{m['viewpoints']:>5} {m['samples_per_hole']:>7.1f} {plan_s:>7.2f} "
-                  f"{m.get('plan_cpu_s', float('nan')):>6.2f} "
+                  f"{m.get('plan_cpu_s', m['plan_warm_cpu_s']):>6.2f} "
                   f"{t.get('sees_target', float('nan')):>7.3f} {t.get('sees_all_five', float('nan')):>7.3f} "
                   f"{t.get('within_clearance_of_mesh', 0):>5} {t.get('inside_mesh', 0):>4}  "
                   f"{rej['clearance']:.2f}/{rej['outside_free_space']:.2f}/{rej['field_of_view']:.2f}/{rej['occluded']:.2f}")

@@ -118,6 +118,7 @@ def infeasible_summary(plan: ScanPlan) -> list[str]:
         if hole_id in covered:
             lines.append(f"hole {hole_id}: {len(parts)} of {total} rectangles unscannable (first: {first})")
         else:
-            detail = f" ({len(parts)} rectangles; first: {first})" if parts else f": {first}"
+            noun = "rectangle" if len(parts) == 1 else "rectangles"
+            detail = f" ({len(parts)} {noun}; first: {first})" if parts else f": {first}"
             lines.append(f"infeasible hole {hole_id}: no viewpoint can scan it{detail}")
     return lines
