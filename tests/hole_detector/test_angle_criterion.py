@@ -6,7 +6,6 @@ import math
 
 import numpy as np
 import pytest
-
 from hole_detector.angle_criterion import angle_probability, angular_gap
 from hole_detector.pipeline import detect_holes
 

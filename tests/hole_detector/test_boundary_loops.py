@@ -2,15 +2,16 @@
 
 from __future__ import annotations
 
-import numpy as np
+import itertools
 
+import numpy as np
 from hole_detector.boundary_loops import find_cycle
 
 
 def is_cycle(order: np.ndarray, edges: set[frozenset[int]]) -> bool:
     closed = np.append(order, order[0])
     return len(set(order.tolist())) == len(order) and all(
-        frozenset((int(a), int(b))) in edges for a, b in zip(closed[:-1], closed[1:], strict=True)
+        frozenset((int(a), int(b))) in edges for a, b in itertools.pairwise(closed)
     )
 
 

@@ -6,7 +6,6 @@ import json
 from pathlib import Path
 
 import pytest
-
 from holefill.cli import main
 from holefill.cloud_io import write_ply
 

@@ -3,11 +3,9 @@
 from __future__ import annotations
 
 import pytest
-
+from hole_detector.config import DetectorConfig
 from holefill.errors import ConfigError
 from holefill.params import load_config
-
-from hole_detector.config import DetectorConfig
 
 
 def test_defaults_are_valid_and_weights_sum_to_one() -> None:

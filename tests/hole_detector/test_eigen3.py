@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import numpy as np
-
 from hole_detector.eigen3 import sym3_eigenvalues_batch, sym3_eigenvector
 
 

@@ -6,7 +6,6 @@ import math
 
 import numpy as np
 import pytest
-
 from hole_detector.halfdisc_criterion import gaussian_weight, halfdisc_probability
 from hole_detector.local_geometry import compute_local_geometry
 from hole_detector.neighbourhood import build_neighbourhood

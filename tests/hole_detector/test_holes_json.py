@@ -7,7 +7,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from hole_detector.errors import DetectorError
 from hole_detector.holes_json import read_holes_json, write_holes_json
 from hole_detector.pipeline import detect_holes
@@ -38,7 +37,7 @@ def test_document_has_the_contract_keys(tmp_path: Path, make_annulus) -> None:
 def test_malformed_hole_names_the_file(tmp_path: Path) -> None:
     path = tmp_path / "bad.json"
     path.write_text(json.dumps({"holes": [{"id": 0, "boundary": [[0, 0]]}]}))
-    with pytest.raises(DetectorError, match="bad.json"):
+    with pytest.raises(DetectorError, match=r"bad\.json"):
         read_holes_json(path)
 
 

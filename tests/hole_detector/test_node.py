@@ -4,12 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from sensor_msgs.msg import PointCloud2, PointField
-from visualization_msgs.msg import Marker, MarkerArray
-
 from holefill.pointcloud2 import pointcloud2_to_arrays, to_pointcloud2
 from holefill.qos import LATCHED_QOS
 from holefill.testing import NodeProcess
+from sensor_msgs.msg import PointCloud2, PointField
+from visualization_msgs.msg import Marker, MarkerArray
 
 pytestmark = pytest.mark.ros
 

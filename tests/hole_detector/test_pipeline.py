@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from hole_detector.config import DetectorConfig
 from hole_detector.errors import DetectorError
 from hole_detector.pipeline import detect_holes

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from hole_detector.local_geometry import compute_local_geometry
 from hole_detector.neighbourhood import build_neighbourhood
 from hole_detector.shape_criterion import REFERENCE_VECTORS, Shape, decision_vectors, shape_probabilities

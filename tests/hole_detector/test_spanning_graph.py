@@ -7,7 +7,6 @@ from collections import deque
 
 import numpy as np
 import pytest
-
 from hole_detector.neighbourhood import Neighbourhood
 from hole_detector.spanning_graph import edge_weights, min_loop_edges, minimum_spanning_graph
 
@@ -87,7 +86,7 @@ def test_loops_equal_the_literal_incremental_algorithm(seed: int) -> None:
     w = edge_weights(points, prob, r, pairs)
     ordered = [tuple(int(v) for v in pairs[t]) for t in np.argsort(w, kind="stable")]
     reference = literal_modified_kruskal(n, ordered, graph.min_loop_edges)
-    ours = sorted((int(length), tuple(sorted(e))) for length, e in zip(graph.loop_lengths, graph.loop_edges.tolist()))
+    ours = sorted((int(length), tuple(sorted(e))) for length, e in zip(graph.loop_lengths, graph.loop_edges.tolist(), strict=True))
     ref = sorted((length, tuple(sorted((a, b)))) for length, a, b in reference.values())
     assert [x[0] for x in ours] == [x[0] for x in ref]
     assert ours == ref

@@ -8,7 +8,6 @@ import warnings
 from pathlib import Path
 
 import yaml
-
 from holefill.cloud_io import read_cloud
 from holefill.params import load_config
 from holefill.progress import Progress

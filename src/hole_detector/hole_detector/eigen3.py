@@ -7,7 +7,7 @@ import math
 import numba as nb
 import numpy as np
 
-__all__ = ["sym3_eigenvalues", "sym3_eigenvector", "sym3_eigenvalues_batch"]
+__all__ = ["sym3_eigenvalues", "sym3_eigenvalues_batch", "sym3_eigenvector"]
 
 
 @nb.njit(cache=True, inline="always")

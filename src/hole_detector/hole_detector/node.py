@@ -13,13 +13,6 @@ from collections.abc import Sequence
 
 import numpy as np
 from geometry_msgs.msg import Point
-from rcl_interfaces.msg import SetParametersResult
-from rclpy.node import Node
-from rclpy.parameter import Parameter
-from sensor_msgs.msg import PointCloud2
-from std_msgs.msg import ColorRGBA
-from visualization_msgs.msg import Marker, MarkerArray
-
 from holefill.cloud_io import read_cloud
 from holefill.errors import HolefillError
 from holefill.node import guarded_callback, run_node
@@ -27,6 +20,12 @@ from holefill.params import declare_config
 from holefill.pointcloud2 import pointcloud2_to_arrays, to_pointcloud2
 from holefill.qos import LATCHED_QOS
 from holefill.stamps import from_time_msg
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import PointCloud2
+from std_msgs.msg import ColorRGBA
+from visualization_msgs.msg import Marker, MarkerArray
 
 from hole_detector.config import DetectorConfig
 from hole_detector.pipeline import HoleSet, detect_holes

@@ -221,8 +221,8 @@ def _distinct_points(
     position[keep] = np.arange(keep.size)
     distinct = xyz[keep]
     tree = cKDTree(distinct)
-    knn = knn_query(tree, distinct, k) if keep.size > k else None
-    return distinct, tree, knn, keep, position[target]
+    again = knn_query(tree, distinct, k) if keep.size > k else None
+    return distinct, tree, again, keep, position[target]
 
 
 def _resolve_scale(cfg: DetectorConfig, spacing_m: float, epsilon_m: float) -> ResolvedScale:

@@ -28,7 +28,7 @@ def render_loops_png(path: str | Path, points_m: np.ndarray, holes: tuple[Hole, 
         pts = pts[pick]
     fig, axes = plt.subplots(1, 2, figsize=(14, 7), dpi=110)
     colours = plt.get_cmap("tab20")
-    for ax, (a, b), label in zip(axes, ((0, 1), (0, 2)), ("top view (x, y)", "side view (x, z)")):
+    for ax, (a, b), label in zip(axes, ((0, 1), (0, 2)), ("top view (x, y)", "side view (x, z)"), strict=True):
         ax.scatter(pts[:, a], pts[:, b], s=0.2, c="0.75", linewidths=0, rasterized=True)
         for hole in holes:
             loop = np.vstack([hole.boundary_m, hole.boundary_m[:1]])

@@ -6,7 +6,7 @@ from enum import IntEnum
 
 import numpy as np
 
-__all__ = ["REFERENCE_VECTORS", "Shape", "TRIANGLE_CENTROID", "decision_vectors", "shape_probabilities"]
+__all__ = ["REFERENCE_VECTORS", "TRIANGLE_CENTROID", "Shape", "decision_vectors", "shape_probabilities"]
 
 
 class Shape(IntEnum):

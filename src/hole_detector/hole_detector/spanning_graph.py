@@ -72,7 +72,7 @@ def min_loop_edges(min_hole_radius_m: float, mean_edge_length_m: float) -> int:
     """e = 2 pi r / d (eq. 3.14, with r the smallest hole radius wanted), at least 3."""
     if mean_edge_length_m <= 0.0:
         return 3
-    return max(3, int(math.ceil(2.0 * math.pi * min_hole_radius_m / mean_edge_length_m)))
+    return max(3, math.ceil(2.0 * math.pi * min_hole_radius_m / mean_edge_length_m))
 
 
 def minimum_spanning_graph(
