@@ -1,6 +1,6 @@
 import numpy as np
 import pytest
-from scan_area_planner.rectangles import bounding_rectangle, plane_basis, split_rectangle
+from scan_area_planner.rectangles import bounding_rectangle, inside_polygon, plane_basis, split_rectangle
 
 
 def _gap_points():
@@ -39,3 +39,9 @@ def test_tiles_outside_an_l_shaped_hole_are_dropped():
     rect = bounding_rectangle(dense, dense[0], np.array([1.0, 0.0, 0.0]), min_size_m=0.1)
     tiles = split_rectangle(rect, 1.0, 1.0, dense)
     assert len(tiles) == 7  # of the 4 x 4 grid only the L's 7 cells hold hole
+
+
+def test_even_odd_polygon_test_on_an_l_shape():
+    loop = np.array([[0, 0], [4, 0], [4, 1], [1, 1], [1, 4], [0, 4]], dtype=float)
+    probes = np.array([[0.5, 0.5], [3.5, 0.5], [0.5, 3.5], [2.5, 2.5], [5.0, 0.5]])
+    assert inside_polygon(probes, loop).tolist() == [True, True, True, False, False]

@@ -8,9 +8,8 @@ from functools import cached_property
 
 import numpy as np
 import numpy.typing as npt
-from matplotlib.path import Path as PolygonPath
 
-__all__ = ["Rectangle", "bounding_rectangle", "plane_basis", "split_rectangle"]
+__all__ = ["Rectangle", "bounding_rectangle", "inside_polygon", "plane_basis", "split_rectangle"]
 
 _UP = np.array([0.0, 0.0, 1.0])
 
@@ -101,6 +100,17 @@ def bounding_rectangle(
     )
 
 
+def inside_polygon(points_uv: npt.NDArray[np.float64], polygon_uv: npt.NDArray[np.float64]) -> npt.NDArray[np.bool_]:
+    """Even-odd test of 2-D points (M x 2) against a closed polygon (K x 2, last edge implied)."""
+    x, y = points_uv[:, :1], points_uv[:, 1:]
+    ax, ay = polygon_uv[:, 0], polygon_uv[:, 1]
+    bx, by = np.roll(ax, -1), np.roll(ay, -1)
+    straddles = (ay > y) != (by > y)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        cross_x = ax + (y - ay) * (bx - ax) / (by - ay)
+    return np.asarray(((straddles & (x < cross_x)).sum(axis=1) % 2) == 1)
+
+
 def split_rectangle(
     rect: Rectangle,
     footprint_width_m: float,
@@ -117,23 +127,20 @@ def split_rectangle(
     nv = max(1, math.ceil(2.0 * rect.half_height_m / footprint_height_m - 1e-9))
     tile_hw, tile_hh = rect.half_width_m / nu, rect.half_height_m / nv
     uv = None
-    polygon = None
     if boundary_m is not None and len(boundary_m) >= 3:
-        local = rect.to_local(boundary_m)[:, :2]
-        uv = local
-        polygon = PolygonPath(local)
+        uv = rect.to_local(boundary_m)[:, :2]
     tiles: list[Rectangle] = []
     for j in range(nv):
         for i in range(nu):
             cu = -rect.half_width_m + (2 * i + 1) * tile_hw
             cv = -rect.half_height_m + (2 * j + 1) * tile_hh
-            if uv is not None and polygon is not None and (nu > 1 or nv > 1):
+            if uv is not None and (nu > 1 or nv > 1):
                 hw, hh = 0.99 * tile_hw, 0.99 * tile_hh
                 inside = (np.abs(uv[:, 0] - cu) < hw) & (np.abs(uv[:, 1] - cv) < hh)
                 probes = np.array(
                     [[cu, cv], [cu - hw, cv - hh], [cu + hw, cv - hh], [cu + hw, cv + hh], [cu - hw, cv + hh]]
                 )
-                if not inside.any() and not polygon.contains_points(probes).any():
+                if not inside.any() and not inside_polygon(probes, uv).any():
                     continue
             tiles.append(
                 Rectangle(
