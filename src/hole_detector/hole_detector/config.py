@@ -26,8 +26,9 @@ class DetectorConfig:
     epsilon_spacing_factor: float = 2.0
     #: Cap on the epsilon-ball size per point (dense regions), >= k_neighbours.
     max_ball_neighbours: int = 48
-    #: sigma of the Gaussian weights of eq. 3.5-3.7 as a multiple of r_p. The paper says 1/3, which
-    #: with g = exp(-d^2/sigma^2) puts nearly all weight on the nearest neighbour (see README).
+    #: sigma of the Gaussian weights of eq. 3.5-3.7 as a multiple of r_p. The paper's 1/3, with
+    #: g = exp(-d^2/sigma^2), puts nearly all weight on the nearest neighbour: interior points of a
+    #: jittered grid then score Pi_mu 0.4-0.8 and Pi_Boundary ~1; sigma = r_p separates them.
     gaussian_sigma_factor: float = 1.0
     #: Weight of the angle criterion (eq. 3.10).
     weight_angle: float = 0.5
