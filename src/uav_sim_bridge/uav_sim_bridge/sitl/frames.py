@@ -109,14 +109,14 @@ def _swap_frames(q: npt.ArrayLike) -> tuple[float, float, float, float]:
     return a / n, b / n, c / n, d / n
 
 
-def quat_ned_frd_to_enu_flu(q_ned_frd: npt.ArrayLike) -> tuple[float, float, float, float]:
-    """Attitude of an FRD body in NED (PX4, MAVLink) as the FLU body in ENU (ROS)."""
-    return _swap_frames(q_ned_frd)
+def quat_ned_frd_to_enu_flu(q_ned_frd: npt.ArrayLike) -> npt.NDArray[np.float64]:
+    """Attitude of an FRD body in NED (PX4, MAVLink) as the FLU body in ENU (ROS), (w, x, y, z)."""
+    return np.array(_swap_frames(q_ned_frd))
 
 
-def quat_enu_flu_to_ned_frd(q_enu_flu: npt.ArrayLike) -> tuple[float, float, float, float]:
-    """Attitude of an FLU body in ENU (ROS) as the FRD body in NED (PX4, MAVLink)."""
-    return _swap_frames(q_enu_flu)
+def quat_enu_flu_to_ned_frd(q_enu_flu: npt.ArrayLike) -> npt.NDArray[np.float64]:
+    """Attitude of an FLU body in ENU (ROS) as the FRD body in NED (PX4, MAVLink), (w, x, y, z)."""
+    return np.array(_swap_frames(q_enu_flu))
 
 
 def quat_from_euler(roll_rad: float, pitch_rad: float, yaw_rad: float) -> npt.NDArray[np.float64]:

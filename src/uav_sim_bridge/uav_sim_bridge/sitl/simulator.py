@@ -450,7 +450,8 @@ class Sitl:
         n, e, d = v.p
         vn, ve, vd = v.v
         w = v.w
-        return GroundTruth(self.stamp_ns(), (e + ox, n + oy, oz - d), quat_ned_frd_to_enu_flu(v.q),
+        qw, qx, qy, qz = (float(c) for c in quat_ned_frd_to_enu_flu(v.q))
+        return GroundTruth(self.stamp_ns(), (e + ox, n + oy, oz - d), (qw, qx, qy, qz),
                            (ve, vn, -vd), (w[0], -w[1], -w[2]))
 
     # -- MAVLink in ------------------------------------------------------------------------
