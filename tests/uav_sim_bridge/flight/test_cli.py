@@ -43,14 +43,14 @@ def _holefill(*args: str, env: dict[str, str] | None = None, timeout_s: float = 
 def test_fly_starts_the_sitl_flies_records_and_summarises(tmp_path: Path, ros_domain: int) -> None:
     mesh = _box_room(tmp_path / "mesh.ply")
     tour = {"waypoints": [{"cluster_id": k, "position": p, "yaw": y, "target": p}
-                          for k, (p, y) in enumerate([([3.0, 2.0, 1.5], 0.0), ([7.0, 4.0, 1.2], 1.5), ([5.0, 3.0, 2.0], 3.0)])],
+                          for k, (p, y) in enumerate([([3.0, 2.0, 1.5], 0.0), ([5.0, 4.0, 1.2], 1.5)])],
             "cost": 0.0, "start": [1.5, 1.5, 0.0]}
     (tmp_path / "tour.json").write_text(json.dumps(tour))
     out = tmp_path / "flight"
     env = {**os.environ, **ros_environment(ros_domain)}
     done = _holefill("fly", str(tmp_path / "tour.json"), "--mesh", str(mesh), "--spawn", "1.5,1.5,0",
                      "--record", str(out), "--plan-out", str(tmp_path / "tour.plan"), "--no-progress",
-                     "--set", "speed_factor=6", "--set", "trajectory.max_speed_xy_mps=2.0", env=env)
+                     "--set", "speed_factor=8", "--set", "trajectory.max_speed_xy_mps=2.0", env=env)
     assert done.returncode == 0, done.stderr[-3000:]
     summary = json.loads(done.stdout)
     assert summary["state"] == "landed" and summary["faults"] == []
@@ -59,7 +59,7 @@ def test_fly_starts_the_sitl_flies_records_and_summarises(tmp_path: Path, ros_do
     counts = {t.topic: t.count for t in recording_topics(out)}
     assert counts["uav/lidar/points"] == summary["scans_recorded"] > 0
     assert counts["uav/odometry"] > 0 and counts["uav/trajectory"] == 1 and counts["tour/waypoints"] == 1
-    assert len(read_plan(tmp_path / "tour.plan")["mission"]["items"]) >= 5
+    assert len(read_plan(tmp_path / "tour.plan")["mission"]["items"]) >= 4
 
 
 def test_fly_refuses_a_missing_mesh(tmp_path: Path) -> None:

@@ -19,12 +19,14 @@ from uav_sim_bridge.flight.mission_executor import (
 )
 from uav_sim_bridge.flight.path_planner import PathPlanner
 from uav_sim_bridge.flight.trajectory import FlightPlan, TrajectoryConfig, plan_flight
-from uav_sim_bridge.sitl.frames import MapFrame
+from uav_sim_bridge.sitl.frames import GeodeticReference, MapFrame
 
 pytestmark = pytest.mark.slow
 
 SPAWN = (1.0, 1.0, 0.0)
 FRAME = MapFrame(SPAWN)
+#: The SITL's default home (its --home), the origin of its local NED frame.
+HOME = GeodeticReference(47.397742, 8.545594, 488.0)
 MISSION_REQUEST_INT = 51
 MISSION_REQUEST = 40
 
@@ -169,7 +171,7 @@ def test_mission_upload_survives_dropped_mission_requests(
         return False
 
     relay = relay_factory(vehicle_port, client_port, drop)
-    items = to_global(mission_waypoints(short_plan, FRAME), _home_of(client_port))
+    items = to_global(mission_waypoints(short_plan, FRAME), HOME)
     with MavlinkLink(LinkConfig(url=f"udpin:127.0.0.1:{client_port}")) as link:
         link.wait_heartbeat(15)
         ap = Autopilot(link, FRAME, AutopilotConfig(mission_item_timeout_s=0.5))
@@ -181,9 +183,3 @@ def test_mission_upload_survives_dropped_mission_requests(
                 total = current.get(timeout=5).total
     assert dropped["n"] == 3 and len(relay.dropped) == 3
     assert total == len(items)
-
-
-def _home_of(_port: int) -> object:
-    from uav_sim_bridge.sitl.frames import GeodeticReference
-
-    return GeodeticReference(47.397742, 8.545594, 488.0)

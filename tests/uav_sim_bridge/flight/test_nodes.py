@@ -79,7 +79,7 @@ def test_five_waypoint_flight_in_the_sitl_through_the_bridge_is_recorded(
     cfg = TrajectoryConfig(max_speed_xy_mps=2.0, max_accel_xy_mps2=2.0)
     plan = plan_flight(room_planner, spawn, VIEWPOINTS, YAWS, cfg)
     bag = tmp_path / "flight"
-    sitl_args = ["--speed-factor", "4", "--ports", str(port), "--spawn", "1,1,0", "--lidar-columns", "512",
+    sitl_args = ["--speed-factor", "6", "--ports", str(port), "--spawn", "1,1,0", "--lidar-columns", "512",
                  "--lidar-range-m", "5", "--log-level", "WARNING"]
     bridge_params = {"connection": f"udpin:127.0.0.1:{port}", "origin_map_m": list(spawn), "auto_start": False}
     with (

@@ -114,7 +114,11 @@ class _Recording:
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
 
-        from uav_sim_bridge.flight.recorder import RecorderConfig, ScanRecorder, tune_allocator_for_large_messages
+        from uav_sim_bridge.flight.recorder import (
+            RecorderConfig,
+            ScanRecorder,
+            tune_allocator_for_large_messages,
+        )
         from uav_sim_bridge.flight.recorder_node import DEFAULT_TOPICS, message_class, qos_for
 
         tune_allocator_for_large_messages()
