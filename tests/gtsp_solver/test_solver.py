@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 from gtsp_solver.errors import InfeasibleError
 from gtsp_solver.instance import GtspInstance
-from gtsp_solver.solver import SolverConfig, solve
+from gtsp_solver.local_search import cluster_optimize
+from gtsp_solver.solver import SolverConfig, _prepare, solve
 from gtsp_solver.tsplib import read_gtsp
 
 from .conftest import random_instance
@@ -129,3 +130,19 @@ def test_reaches_best_known_on_gtsplib_40d198(gtsplib: Path) -> None:
 def test_config_rejects_bad_values(field: dict[str, object]) -> None:
     with pytest.raises(ValueError, match=next(iter(field))):
         SolverConfig(**field)  # type: ignore[arg-type]
+
+
+def test_large_clusters_take_the_seeded_path_and_reach_the_optimum() -> None:
+    rng = np.random.default_rng(5)
+    pts = (rng.random((6, 1, 3)) * 10.0 + rng.normal(0.0, 1.0, (6, 12, 3))).reshape(-1, 3)
+    clusters = tuple(np.arange(12 * k, 12 * k + 12) for k in range(6))
+    instance = GtspInstance(clusters=clusters, coords=pts)
+    model = _prepare(instance)
+    best = math.inf
+    for order in itertools.permutations(range(1, 6)):
+        t = np.array([clusters[k][0] for k in (0, *order)])
+        opt = cluster_optimize(model.D, model.X, model.zin, t, model.members, model.offsets,
+                               model.cluster_of)
+        best = min(best, instance.tour_cost(opt))
+    result = solve(instance, SolverConfig(max_generations=5, population_size=6))
+    assert result.cost == pytest.approx(best)

@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from gtsp_solver.errors import InfeasibleError
+from gtsp_solver.focused_search import changed_clusters, focused_local_search
 from gtsp_solver.instance import GtspInstance, Tour
 from gtsp_solver.local_search import (
     cluster_distances,
@@ -206,6 +207,7 @@ class _Memetic:
         self.config = config
         self.rng = np.random.default_rng(config.seed)
         self.m = model.offsets.size - 1
+        self.focused = False
         sizes = np.diff(model.offsets)
         if model.D.shape[0] == 0 and float(sizes.sum()) ** 2 > _EXACT_PAIRS:
             dist = _centroid_distances(model)
@@ -220,9 +222,17 @@ class _Memetic:
         mo = self.model
         return float(sequence_cost(mo.D, mo.X, mo.zin, t))
 
-    def improve(self, t: np.ndarray) -> np.ndarray:
-        """Local optimum from ``t``."""
+    def improve(self, t: np.ndarray, *parents: np.ndarray) -> np.ndarray:
+        """Local optimum from ``t``; with ``focused`` and parents, searched first only where
+        ``t`` differs from every parent (don't-look bits)."""
         mo = self.model
+        if self.focused and parents:
+            dirty = np.ones(self.m, dtype=bool)
+            for parent in parents:
+                dirty &= changed_clusters(t, parent, mo.cluster_of, self.m)
+            return focused_local_search(mo.D, mo.X, mo.zin, t, mo.members, mo.offsets,
+                                        mo.cluster_of, self.nbr, mo.eps,
+                                        self.config.max_or_opt_len, dirty)
         return local_search(mo.D, mo.X, mo.zin, t, mo.members, mo.offsets, mo.cluster_of,
                             self.nbr, mo.eps, self.config.max_or_opt_len)
 
@@ -336,6 +346,7 @@ def solve(instance: GtspInstance, config: SolverConfig | None = None) -> SolveRe
     # with large clusters (viewpoints) local search from scratch is dear: the population then
     # grows from a seed tour by ruin and recreate instead of from random tours
     grow_from_seed = model.members.size > _SEED_CLUSTER_SIZE * m
+    run.focused = grow_from_seed
     t_ls = time.perf_counter()
     best_t = run.improve(run.seed_tour() if grow_from_seed else run.random_tour())
     best_c = run.cost(best_t)
@@ -359,7 +370,7 @@ def solve(instance: GtspInstance, config: SolverConfig | None = None) -> SolveRe
         while len(pop) < pop_size and not (
                 cfg.max_generations is None and time.perf_counter() >= deadline):
             if grow_from_seed and restarts == 0:
-                pop.append(run.improve(run.ruin(best_t)))
+                pop.append(run.improve(run.ruin(best_t), best_t))
             else:
                 pop.append(run.improve(run.random_tour()))
         costs = np.array([run.cost(t) for t in pop])
@@ -375,11 +386,11 @@ def solve(instance: GtspInstance, config: SolverConfig | None = None) -> SolveRe
                 if run.rng.random() < cfg.crossover_fraction:
                     a = run.select(costs)
                     b = run.select(costs)
-                    child = run.improve(run.crossover(pop[a], pop[b]))
+                    child = run.improve(run.crossover(pop[a], pop[b]), pop[a], pop[b])
                 else:
                     parent = pop[run.select(costs)]
                     child = run.ruin(parent) if cfg.mutation == "ruin" else run.mutate(parent)
-                    child = run.improve(child)
+                    child = run.improve(child, parent)
                 c = run.cost(child)
                 if any(abs(c - other) <= model.eps for other in new_costs):
                     continue

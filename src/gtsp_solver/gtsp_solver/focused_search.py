@@ -1,0 +1,281 @@
+"""Local search with don't-look bits, for instances with large clusters (viewpoints).
+
+The same neighbourhoods as :mod:`gtsp_solver.local_search` (2-opt, GK insertion, Or-opt, CO),
+but tried only around clusters marked dirty: a child made by ruin and recreate is examined
+where it differs from its parent, which makes each local search several times cheaper when
+cluster optimization over clusters of many nodes dominates.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from gtsp_solver.local_search import (
+    _positions,
+    _prefix,
+    _two_opt_delta,
+    cluster_optimize,
+    edge_cost,
+    sequence_cost,
+)
+
+__all__ = ["changed_clusters", "focused_local_search"]
+
+
+@njit(cache=True)
+def _refresh(D, X, zin, t, cluster_of, pos, fwd, bwd):  # type: ignore[no-untyped-def]
+    """Recompute positions and prefix costs after a move."""
+    _positions(t, cluster_of, pos)
+    _prefix(D, X, zin, t, fwd, bwd)
+
+
+@njit(cache=True)
+def _mark(t, cluster_of, dirty, k):  # type: ignore[no-untyped-def]
+    """Mark the cluster at position k (cyclic) for another look."""
+    dirty[cluster_of[t[k % t.size]]] = True
+
+
+@njit(cache=True)
+def _try_two_opt(D, X, zin, t, p, cluster_of, nbr, pos, fwd, bwd, eps, dirty):  # type: ignore[no-untyped-def]
+    """First improving 2-opt move with a new edge at the node of position p; applied."""
+    m = t.size
+    ca = cluster_of[t[p]]
+    for r in range(nbr.shape[1]):
+        q = pos[nbr[ca, r]]
+        for shift in range(2):
+            i = min(p, q) - shift
+            j = max(p, q) - shift
+            if i < 0:
+                i += m
+                if i < j:
+                    continue
+                i, j = j, i
+            if j - i < 2:
+                continue
+            if _two_opt_delta(D, X, zin, t, fwd, bwd, i, j) < -eps:
+                lo = i + 1
+                hi = j
+                while lo < hi:
+                    tmp = t[lo]
+                    t[lo] = t[hi]
+                    t[hi] = tmp
+                    lo += 1
+                    hi -= 1
+                for k in (i, i + 1, j, j + 1):
+                    _mark(t, cluster_of, dirty, k)
+                _refresh(D, X, zin, t, cluster_of, pos, fwd, bwd)
+                return True
+    return False
+
+
+@njit(cache=True)
+def _try_insertion(D, X, zin, t, c, members, offsets, cluster_of, nbr, pos, fwd, bwd, eps,
+                   dirty, buf):  # type: ignore[no-untyped-def]
+    """Best move of cluster c (with its best node) next to a neighbour cluster, or its best
+    node in place (GK "insertion"); applied if it gains."""
+    m = t.size
+    i = pos[c]
+    p = t[(i - 1) % m]
+    x = t[i]
+    q = t[(i + 1) % m]
+    base = edge_cost(D, X, zin, p, q)
+    gain = edge_cost(D, X, zin, p, x) + edge_cost(D, X, zin, x, q) - base
+    best = gain - eps
+    best_j = -1
+    best_v = -1
+    for k in range(offsets[c], offsets[c + 1]):
+        v = members[k]
+        ins = edge_cost(D, X, zin, p, v) + edge_cost(D, X, zin, v, q) - base
+        if ins < best:
+            best = ins
+            best_j = -2
+            best_v = v
+    for r in range(nbr.shape[1]):
+        jn = pos[nbr[c, r]]
+        for shift in range(2):
+            j = (jn - shift) % m
+            if j == i or j == (i - 1) % m:
+                continue
+            a = t[j]
+            b = t[(j + 1) % m]
+            e = edge_cost(D, X, zin, a, b)
+            for k in range(offsets[c], offsets[c + 1]):
+                v = members[k]
+                ins = edge_cost(D, X, zin, a, v) + edge_cost(D, X, zin, v, b) - e
+                if ins < best:
+                    best = ins
+                    best_j = j
+                    best_v = v
+    if best_j == -1:
+        return False
+    dirty[cluster_of[p]] = True
+    dirty[cluster_of[q]] = True
+    dirty[c] = True
+    if best_j == -2:
+        t[i] = best_v
+        _prefix(D, X, zin, t, fwd, bwd)
+        return True
+    dirty[cluster_of[t[best_j]]] = True
+    dirty[cluster_of[t[(best_j + 1) % m]]] = True
+    w = 0
+    for k in range(m):
+        if k == i:
+            continue
+        buf[w] = t[k]
+        w += 1
+        if k == best_j:
+            buf[w] = best_v
+            w += 1
+    t[:] = buf
+    _refresh(D, X, zin, t, cluster_of, pos, fwd, bwd)
+    return True
+
+
+@njit(cache=True)
+def _try_or_opt(D, X, zin, t, i, length, cluster_of, nbr, pos, fwd, bwd, eps, dirty, buf):  # type: ignore[no-untyped-def]
+    """Best move of the segment t[i..i+length-1] next to a neighbour cluster of either end,
+    forward or reversed; applied if it gains."""
+    m = t.size
+    if m - length < 3:
+        return False
+    i = i % m
+    s0 = t[i]
+    sl = t[(i + length - 1) % m]
+    p = t[(i - 1) % m]
+    q = t[(i + length) % m]
+    fwd_int = 0.0
+    rev_int = 0.0
+    for k in range(length - 1):
+        u = t[(i + k) % m]
+        v = t[(i + k + 1) % m]
+        fwd_int += edge_cost(D, X, zin, u, v)
+        rev_int += edge_cost(D, X, zin, v, u)
+    gain = (edge_cost(D, X, zin, p, s0) + edge_cost(D, X, zin, sl, q)
+            - edge_cost(D, X, zin, p, q))
+    best = gain - eps
+    best_j = -1
+    best_rev = False
+    for end in range(2):
+        ce = cluster_of[s0] if end == 0 else cluster_of[sl]
+        for r in range(nbr.shape[1]):
+            jn = pos[nbr[ce, r]]
+            for shift in range(2):
+                j = (jn - shift) % m
+                # the edge (t[j], t[j+1]) must lie outside the segment and its ends
+                if (j - (i - 1)) % m <= length:
+                    continue
+                a = t[j]
+                b = t[(j + 1) % m]
+                e = edge_cost(D, X, zin, a, b)
+                d_f = edge_cost(D, X, zin, a, s0) + edge_cost(D, X, zin, sl, b) - e
+                if d_f < best:
+                    best = d_f
+                    best_j = j
+                    best_rev = False
+                d_r = (edge_cost(D, X, zin, a, sl) + edge_cost(D, X, zin, s0, b) - e
+                       + rev_int - fwd_int)
+                if d_r < best:
+                    best = d_r
+                    best_j = j
+                    best_rev = True
+    if best_j < 0:
+        return False
+    for node in (p, q, s0, sl, t[best_j], t[(best_j + 1) % m]):
+        dirty[cluster_of[node]] = True
+    nr = m - length
+    at = (best_j - (i + length)) % m
+    for k in range(m):
+        buf[k] = t[(i + k) % m]
+    w = 0
+    for k in range(nr):
+        t[w] = buf[length + k]
+        w += 1
+        if k == at:
+            for s in range(length):
+                t[w] = buf[length - 1 - s] if best_rev else buf[s]
+                w += 1
+    _refresh(D, X, zin, t, cluster_of, pos, fwd, bwd)
+    return True
+
+
+@njit(cache=True)
+def _workspace(t, cluster_of):  # type: ignore[no-untyped-def]
+    m = t.size
+    n_clusters = cluster_of.max() + 1
+    return (np.empty(n_clusters, dtype=np.int64), np.empty(m), np.empty(m),
+            np.empty(m, dtype=t.dtype))
+
+
+@njit(cache=True)
+def focused_local_search(D, X, zin, t, members, offsets, cluster_of, nbr, eps, max_or_len, dirty):  # type: ignore[no-untyped-def]
+    """Apply the neighbourhoods around clusters marked in ``dirty`` (don't-look bits, updated
+    in place) until none improves, then CO; returns the local optimum."""
+    t = t.copy()
+    m = t.size
+    if m < 3:
+        return cluster_optimize(D, X, zin, t, members, offsets, cluster_of)
+    pos, fwd, bwd, buf = _workspace(t, cluster_of)
+    _refresh(D, X, zin, t, cluster_of, pos, fwd, bwd)
+    while True:
+        active = True
+        while active:
+            active = False
+            for c in range(offsets.size - 1):
+                if not dirty[c]:
+                    continue
+                active = True
+                if _try_two_opt(D, X, zin, t, pos[c], cluster_of, nbr, pos, fwd, bwd, eps,
+                                dirty):
+                    continue
+                if _try_insertion(D, X, zin, t, c, members, offsets, cluster_of, nbr, pos, fwd,
+                                  bwd, eps, dirty, buf):
+                    continue
+                moved = False
+                for length in range(2, max_or_len + 1):
+                    p = pos[c]
+                    if _try_or_opt(D, X, zin, t, p, length, cluster_of, nbr, pos, fwd, bwd, eps,
+                                   dirty, buf) or _try_or_opt(
+                            D, X, zin, t, p - length + 1, length, cluster_of, nbr, pos, fwd,
+                            bwd, eps, dirty, buf):
+                        moved = True
+                        break
+                if not moved:
+                    dirty[c] = False
+        before = fwd[m - 1] + edge_cost(D, X, zin, t[m - 1], t[0])
+        opt = cluster_optimize(D, X, zin, t, members, offsets, cluster_of)
+        if sequence_cost(D, X, zin, opt) >= before - eps:
+            return t
+        k0 = 0
+        while opt[k0] != t[0] and cluster_of[opt[k0]] != cluster_of[t[0]]:
+            k0 += 1
+        for k in range(m):
+            v = opt[(k0 + k) % m]
+            if v != t[k]:
+                for d in (k - 1, k, k + 1):
+                    _mark(t, cluster_of, dirty, d)
+            t[k] = v
+        _refresh(D, X, zin, t, cluster_of, pos, fwd, bwd)
+
+
+@njit(cache=True)
+def changed_clusters(child, parent, cluster_of, n_clusters):  # type: ignore[no-untyped-def]
+    """Clusters of ``child`` whose node or tour neighbours differ from ``parent``."""
+    m = child.size
+    succ = np.full(n_clusters, -1, dtype=np.int64)
+    node = np.full(n_clusters, -1, dtype=np.int64)
+    for k in range(parent.size):
+        c = cluster_of[parent[k]]
+        succ[c] = cluster_of[parent[(k + 1) % parent.size]]
+        node[c] = parent[k]
+    dirty = np.zeros(n_clusters, dtype=np.bool_)
+    for k in range(m):
+        c = cluster_of[child[k]]
+        nxt = cluster_of[child[(k + 1) % m]]
+        prv = cluster_of[child[(k - 1) % m]]
+        if node[c] != child[k] or (succ[c] != nxt and succ[nxt] != c) or (
+                succ[prv] != c and succ[c] != prv):
+            dirty[c] = True
+            dirty[nxt] = True
+            dirty[prv] = True
+    return dirty

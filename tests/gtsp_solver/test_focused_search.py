@@ -1,0 +1,58 @@
+"""Don't-look-bit local search for large clusters."""
+
+from __future__ import annotations
+
+import numpy as np
+from gtsp_solver.focused_search import changed_clusters, focused_local_search
+from gtsp_solver.instance import GtspInstance
+from gtsp_solver.solver import SolverConfig, _Memetic, _prepare
+
+from gtsp_solver import local_search as ls
+
+
+def blobs(seed: int, m: int, size: int) -> GtspInstance:
+    rng = np.random.default_rng(seed)
+    centres = rng.random((m, 3)) * 20.0
+    pts = (centres[:, None, :] + rng.normal(0.0, 0.7, (m, size, 3))).reshape(-1, 3)
+    return GtspInstance(clusters=tuple(np.arange(k * size, (k + 1) * size) for k in range(m)),
+                        coords=pts)
+
+
+def test_changed_clusters_marks_new_adjacencies_and_their_neighbours() -> None:
+    instance = blobs(1, 10, 3)
+    model = _prepare(instance)
+    t = np.array([instance.clusters[k][0] for k in range(10)])
+    child = t.copy()
+    child[[3, 4]] = child[[4, 3]]
+    dirty = changed_clusters(child, t, model.cluster_of, 10)
+    assert set(np.flatnonzero(dirty).tolist()) == {1, 2, 3, 4, 5, 6}
+    assert not changed_clusters(np.roll(t, 3), t, model.cluster_of, 10).any()
+
+
+def test_focused_search_from_scratch_reaches_a_local_optimum() -> None:
+    instance = blobs(2, 40, 15)
+    model = _prepare(instance)
+    run = _Memetic(model, SolverConfig())
+    t = run.random_tour()
+    dirty = np.ones(40, dtype=bool)
+    opt = focused_local_search(model.D, model.X, model.zin, t, model.members, model.offsets,
+                               model.cluster_of, run.nbr, model.eps, 3, dirty)
+    instance.check_tour(opt)
+    assert not dirty.any()
+    assert instance.tour_cost(opt) < instance.tour_cost(t)
+    again = opt.copy()
+    assert not ls.two_opt_pass(model.D, model.X, model.zin, again, model.cluster_of, run.nbr,
+                               model.eps)
+
+
+def test_focused_search_repairs_a_ruined_tour() -> None:
+    instance = blobs(3, 40, 15)
+    model = _prepare(instance)
+    run = _Memetic(model, SolverConfig())
+    parent = run.improve(run.random_tour())
+    child = run.ruin(parent)
+    dirty = changed_clusters(child, parent, model.cluster_of, 40)
+    out = focused_local_search(model.D, model.X, model.zin, child, model.members,
+                               model.offsets, model.cluster_of, run.nbr, model.eps, 3, dirty)
+    instance.check_tour(out)
+    assert instance.tour_cost(out) <= instance.tour_cost(child) + 1e-9
