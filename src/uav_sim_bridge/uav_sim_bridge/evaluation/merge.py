@@ -29,7 +29,7 @@ class MergeConfig:
     mount_rpy_deg: tuple[float, float, float] = (0.0, 0.0, 0.0)
     min_range_m: float = 0.05
     max_pose_gap_s: float = 0.5
-    pose_tolerance_s: float = 0.05
+    pose_tolerance_s: float = 0.1
     voxel_m: float = 0.02
     thin_scans: bool = True
 
