@@ -53,3 +53,17 @@ def test_empty_cloud_is_refused() -> None:
 def test_config_rejects_a_non_positive_resolution() -> None:
     with pytest.raises(ValueError, match="resolution_m"):
         GridConfig(resolution_m=0.0)
+
+
+def test_voxel_traversal_agrees_with_dense_sampling() -> None:
+    rng = np.random.default_rng(7)
+    blocked = rng.random((20, 20, 20)) < 0.04
+    grid = OccupancyGrid(blocked, [0.0, 0.0, 0.0], 0.1)
+    a = rng.uniform(0.0, 2.0, size=(400, 3))
+    b = rng.uniform(0.0, 2.0, size=(400, 3))
+    fast = grid.segments_free(a, b)
+    t = np.linspace(0.0, 1.0, 2000)[None, :, None]
+    samples = (a[:, None] + t * (b - a)[:, None]).reshape(-1, 3)
+    dense = grid.is_free(samples).reshape(400, -1).all(axis=1)
+    assert np.array_equal(fast, dense)
+    assert 0 < fast.sum() < len(fast)

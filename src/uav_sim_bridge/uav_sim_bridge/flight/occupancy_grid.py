@@ -43,24 +43,52 @@ class GridConfig:
 
 
 @numba.njit(cache=True, nogil=True)
+def _axis_setup(a: float, b: float, cell: int) -> tuple[int, float, float]:
+    """DDA step direction, parameter of the first boundary crossing and per-cell increment."""
+    d = b - a
+    if d > 0.0:
+        return 1, (cell + 1.0 - a) / d, 1.0 / d
+    if d < 0.0:
+        return -1, (a - cell) / -d, -1.0 / d
+    return 0, np.inf, np.inf
+
+
+@numba.njit(cache=True, nogil=True)
 def _segment_free(blocked: np.ndarray, origin: np.ndarray, inv_res: float, a: np.ndarray, b: np.ndarray) -> bool:
-    """Sample the segment a-b at a quarter cell and report whether every sample is a free cell."""
+    """Whether every cell the segment a-b crosses is free (Amanatides-Woo voxel traversal)."""
     nx, ny, nz = blocked.shape
-    dx = b[0] - a[0]
-    dy = b[1] - a[1]
-    dz = b[2] - a[2]
-    length_cells = np.sqrt(dx * dx + dy * dy + dz * dz) * inv_res
-    steps = int(np.ceil(length_cells * 4.0)) + 1
-    for k in range(steps + 1):
-        t = k / steps
-        i = int(np.floor((a[0] + t * dx - origin[0]) * inv_res))
-        j = int(np.floor((a[1] + t * dy - origin[1]) * inv_res))
-        m = int(np.floor((a[2] + t * dz - origin[2]) * inv_res))
-        if i < 0 or j < 0 or m < 0 or i >= nx or j >= ny or m >= nz:
+    ax = (a[0] - origin[0]) * inv_res
+    ay = (a[1] - origin[1]) * inv_res
+    az = (a[2] - origin[2]) * inv_res
+    bx = (b[0] - origin[0]) * inv_res
+    by = (b[1] - origin[1]) * inv_res
+    bz = (b[2] - origin[2]) * inv_res
+    i, j, k = int(np.floor(ax)), int(np.floor(ay)), int(np.floor(az))
+    ie, je, ke = int(np.floor(bx)), int(np.floor(by)), int(np.floor(bz))
+    if i < 0 or j < 0 or k < 0 or i >= nx or j >= ny or k >= nz:
+        return False
+    if ie < 0 or je < 0 or ke < 0 or ie >= nx or je >= ny or ke >= nz:
+        return False
+    if blocked[i, j, k]:
+        return False
+    sx, tx, dtx = _axis_setup(ax, bx, i)
+    sy, ty, dty = _axis_setup(ay, by, j)
+    sz, tz, dtz = _axis_setup(az, bz, k)
+    for _ in range(abs(ie - i) + abs(je - j) + abs(ke - k)):
+        if tx <= ty and tx <= tz:
+            i += sx
+            tx += dtx
+        elif ty <= tz:
+            j += sy
+            ty += dty
+        else:
+            k += sz
+            tz += dtz
+        if i < 0 or j < 0 or k < 0 or i >= nx or j >= ny or k >= nz:
             return False
-        if blocked[i, j, m]:
+        if blocked[i, j, k]:
             return False
-    return True
+    return not blocked[ie, je, ke]
 
 
 @numba.njit(cache=True, nogil=True)
