@@ -12,6 +12,11 @@ hole_detector:
 scan_area_planner:
   ros__parameters:
     clearance_m: 0.5
+    # Viewpoints within the simulated LiDAR's range (uav_sitl --lidar-range-m 4 in
+    # `holefill demo`/`launch`): every rectangle point is at most d_max_m away.
+    d_max_m: 3.0
+    # A dozen candidates per cluster keep the trajectory node's all-pairs cost matrix small.
+    max_samples_per_cluster: 12
 gtsp_solver:
   ros__parameters: {}
 trajectory:

@@ -62,10 +62,13 @@ class GraphSettings:
     mavlink_port: int = SITL_PORT
     sitl_port: int = SITL_LOCAL_PORT
     auto_start: bool = False
+    lidar_range_m: float = 4.0
 
     def __post_init__(self) -> None:
         if self.speed_factor <= 0:
             raise ValueError(f"speed_factor must be positive, got {self.speed_factor}")
+        if self.lidar_range_m <= 0:
+            raise ValueError(f"lidar_range_m must be positive, got {self.lidar_range_m}")
         for name in ("mavlink_port", "sitl_port"):
             if not 1024 <= getattr(self, name) <= 65535:
                 raise ValueError(f"{name} must be a UDP port in 1024..65535, got {getattr(self, name)}")
@@ -93,7 +96,8 @@ def graph_nodes(settings: GraphSettings, *, include: Sequence[str] | None = None
         specs["uav_sitl"] = NodeSpec(
             "uav_sitl", "uav_sitl",
             args=("--mesh", str(settings.mesh), "--spawn", spawn, "--speed-factor", f"{settings.speed_factor:g}",
-                  "--ports", f"{settings.mavlink_port}:{settings.sitl_port}", *settings.sitl_args),
+                  "--ports", f"{settings.mavlink_port}:{settings.sitl_port}",
+                  "--lidar-range-m", f"{settings.lidar_range_m:g}", *settings.sitl_args),
         )
     if settings.record is not None:
         specs["scan_recorder"] = NodeSpec("scan_recorder", "scan_recorder_node", {"output": str(settings.record)})
@@ -117,6 +121,8 @@ class LaunchCommand:
         parser.add_argument("--mesh", type=Path, help="building mesh for the SITL (not needed with --connect)")
         parser.add_argument("--spawn", type=_spawn, default=(0.0, 0.0, 0.0), help="take-off point X,Y,Z (map ENU, m)")
         parser.add_argument("--speed-factor", type=float, default=1.0, help="SITL speed factor")
+        parser.add_argument("--lidar-range-m", type=float, default=4.0,
+                            help="SITL LiDAR range (the planner's d_max_m in ros2_ws/params/holefill.yaml is 3 m)")
         parser.add_argument("--connect", help="MAVLink URL of a real autopilot or PX4 SITL (no built-in SITL)")
         parser.add_argument("--record", type=Path, help="record the flight to this MCAP folder")
         parser.add_argument("--auto-start", action="store_true", help="fly as soon as the trajectory is ready "
@@ -132,7 +138,7 @@ class LaunchCommand:
         try:
             settings = GraphSettings(
                 cloud=args.cloud.resolve(), mesh=args.mesh.resolve() if args.mesh else None, spawn_m=args.spawn,
-                speed_factor=args.speed_factor, connection=args.connect,
+                speed_factor=args.speed_factor, connection=args.connect, lidar_range_m=args.lidar_range_m,
                 record=args.record.resolve() if args.record else None, auto_start=args.auto_start,
             )
         except ValueError as exc:
