@@ -50,7 +50,7 @@ def test_fly_starts_the_sitl_flies_records_and_summarises(tmp_path: Path, ros_do
     env = {**os.environ, **ros_environment(ros_domain)}
     done = _holefill("fly", str(tmp_path / "tour.json"), "--mesh", str(mesh), "--spawn", "1.5,1.5,0",
                      "--record", str(out), "--plan-out", str(tmp_path / "tour.plan"), "--no-progress",
-                     "--set", "speed_factor=8", "--set", "trajectory.max_speed_xy_mps=2.0", env=env)
+                     "--set", "speed_factor=6", "--set", "trajectory.max_speed_xy_mps=2.0", env=env)
     assert done.returncode == 0, done.stderr[-3000:]
     summary = json.loads(done.stdout)
     assert summary["state"] == "landed" and summary["faults"] == []

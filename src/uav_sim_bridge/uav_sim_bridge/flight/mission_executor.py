@@ -272,14 +272,25 @@ class MissionExecutor:
             self._s.setpoint = (pos, np.zeros(3) if still else vel, yaw)
 
     def _stream_loop(self) -> None:
-        period = 1.0 / self.config.setpoint_rate_hz
+        """Send the setpoint at ``setpoint_rate_hz`` of *vehicle* time (a SITL running N x faster
+        gets N x the wall rate, capped at 200 Hz), so its offboard-loss timeout never starves."""
         next_t = time.monotonic()
+        clock_ref: tuple[float, int] | None = None
+        factor = 1.0
         while not self._stop.is_set():
             with self._lock:
                 sp = self._s.setpoint if self._s.streaming else None
+            tel = self.link.latest("LOCAL_POSITION_NED")
+            now = time.monotonic()
+            if tel is not None:
+                if clock_ref is None or now - clock_ref[0] > 2.0:
+                    if clock_ref is not None:
+                        rate = (tel.time_boot_ms - clock_ref[1]) * 1e-3 / (now - clock_ref[0])
+                        factor = float(np.clip(rate, 1.0, 10.0))
+                    clock_ref = (now, int(tel.time_boot_ms))
             if sp is not None:
-                tel = self.link.latest("LOCAL_POSITION_NED")
                 self.autopilot.send_setpoint(sp[0], sp[1], sp[2], 0 if tel is None else tel.time_boot_ms)
+            period = 1.0 / min(200.0, self.config.setpoint_rate_hz * factor)
             next_t += period
             delay = next_t - time.monotonic()
             if delay < -period:
