@@ -72,8 +72,12 @@ def _load(entry_point: EntryPoint | None) -> Command | None:
     return command
 
 
-def build_parser() -> tuple[argparse.ArgumentParser, dict[str, Command | None]]:
-    """The top-level parser and the command object (or ``None``) behind each subcommand."""
+def build_parser(selected: str | None = None) -> tuple[argparse.ArgumentParser, Command | None]:
+    """The top-level parser, with the arguments of the ``selected`` subcommand only.
+
+    Only the selected command's plugin is imported, so ``holefill --help`` and every
+    subcommand start without loading the other stages' libraries.
+    """
     parser = argparse.ArgumentParser(
         prog="holefill",
         description="Find the holes in a building scan, plan and fly a drone to fill them, "
@@ -81,24 +85,32 @@ def build_parser() -> tuple[argparse.ArgumentParser, dict[str, Command | None]]:
     )
     parser.add_argument("--version", action="version", version=f"holefill {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
-    registered = _registered()
-    commands: dict[str, Command | None] = {}
+    command: Command | None = None
     for name, help_text in COMMANDS:
-        command = _load(registered.get(name))
         sub_parser = sub.add_parser(name, help=help_text, description=help_text)
-        if command is None:
+        loaded = _load(_registered().get(name)) if name == selected else None
+        if loaded is None:
             sub_parser.add_argument("rest", nargs=argparse.REMAINDER, help=argparse.SUPPRESS)
         else:
-            command.add_arguments(sub_parser)
-        commands[name] = command
-    return parser, commands
+            loaded.add_arguments(sub_parser)
+            command = loaded
+    return parser, command
+
+
+def _selected_command(argv: Sequence[str]) -> str | None:
+    """The subcommand named on the command line (the first word that is not an option)."""
+    names = {name for name, _ in COMMANDS}
+    for word in argv:
+        if not word.startswith("-"):
+            return word if word in names else None
+    return None
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``holefill`` console script."""
-    parser, commands = build_parser()
-    args = parser.parse_args(argv)
-    command = commands[args.command]
+    words = list(sys.argv[1:] if argv is None else argv)
+    parser, command = build_parser(_selected_command(words))
+    args = parser.parse_args(words)
     if command is None:
         print(f"holefill {args.command}: not implemented yet", file=sys.stderr)
         return EXIT_NOT_IMPLEMENTED
