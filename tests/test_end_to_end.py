@@ -36,7 +36,7 @@ def small_scene(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return out
 
 
-@pytest.mark.timeout(480)
+@pytest.mark.timeout(600)
 def test_flight_fills_truth_holes_and_report_comes_from_the_recording(
     small_scene: Path, tmp_path: Path, ros_domain: int
 ) -> None:

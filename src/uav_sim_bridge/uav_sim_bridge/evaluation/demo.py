@@ -30,6 +30,11 @@ from uav_sim_bridge.evaluation.truth_io import load_truth, truth_scorer
 
 __all__ = ["DemoCommand", "DemoSettings", "run_demo"]
 
+#: PX4's offboard-loss timeout (COM_OF_LOSS_T, 1 s) raised for the demo: on a loaded 2-core
+#: machine the bridge's 20 Hz setpoint stream can stall for over a second, and the failsafe
+#: would land the drone mid-tour.
+SITL_ARGS = ("--param", "COM_OF_LOSS_T=5")
+
 
 @dataclass(frozen=True)
 class DemoSettings:
@@ -95,6 +100,7 @@ def run_demo(settings: DemoSettings, progress: Progress) -> dict[str, Any]:
     graph_settings = GraphSettings(
         cloud=cloud_path.resolve(), mesh=(scene / "mesh.ply").resolve(), spawn_m=(spawn[0], spawn[1], spawn[2]),
         speed_factor=settings.speed_factor, mavlink_port=mavlink_port, sitl_port=sitl_port,
+        sitl_args=SITL_ARGS,
     )
     nodes = [
         NodeSpec(n.name, n.script, {k: v for k, v in n.params.items() if k != "cloud_file"}, n.args)
