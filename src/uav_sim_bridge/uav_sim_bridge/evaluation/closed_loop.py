@@ -58,8 +58,8 @@ class LoopConfig:
     """Rounds and time limits of the loop, and the evaluation it runs after each flight."""
 
     max_rounds: int = 3
-    detect_timeout_s: float = 180.0
-    plan_timeout_s: float = 180.0
+    detect_timeout_s: float = 600.0
+    plan_timeout_s: float = 600.0
     flight_timeout_s: float = 600.0
     evaluation: EvaluationConfig = field(default_factory=EvaluationConfig)
 

@@ -21,6 +21,7 @@ from uav_sim_bridge.evaluation.merge import (
     MappedScans,
     MergeConfig,
     MergedCloud,
+    cloud_spacing_m,
     merge_with_cloud,
     scans_to_map,
     voxel_thin,
@@ -188,7 +189,8 @@ def evaluate_recording(
     if prior_scans_m is not None and len(prior_scans_m):
         added = np.concatenate([prior_scans_m, added])
     thin = added[voxel_thin(added, config.merge.voxel_m)] if config.merge.thin_scans else added
-    merged = merge_with_cloud(cloud_m, thin, config.merge.voxel_m)
+    merge_voxel = config.merge.merge_voxel_m or max(config.merge.voxel_m, cloud_spacing_m(cloud_m))
+    merged = merge_with_cloud(cloud_m, thin, merge_voxel)
     coverage = hole_coverage(
         [loop for _, loop in holes], cloud_m, thin, config.coverage, hole_ids=[i for i, _ in holes]
     )

@@ -14,7 +14,15 @@ from scipy.spatial.transform import Rotation
 
 from uav_sim_bridge.evaluation.recording import Recording
 
-__all__ = ["MappedScans", "MergeConfig", "MergedCloud", "merge_with_cloud", "scans_to_map", "voxel_thin"]
+__all__ = [
+    "MappedScans",
+    "MergeConfig",
+    "MergedCloud",
+    "cloud_spacing_m",
+    "merge_with_cloud",
+    "scans_to_map",
+    "voxel_thin",
+]
 
 
 @dataclass(frozen=True)
@@ -22,7 +30,9 @@ class MergeConfig:
     """How scans are placed and thinned; the LiDAR mount is given in the body frame (FLU).
 
     With ``thin_scans`` the placed scan points are kept one per ``voxel_m`` voxel (streamed, so
-    long recordings fit in memory); the first point of a voxel wins.
+    long recordings fit in memory); the first point of a voxel wins. The merged cloud (what the
+    detector sees next) adds scan points at ``merge_voxel_m``, by default the original cloud's
+    own spacing, so its density stays uniform.
     """
 
     mount_xyz_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
@@ -32,6 +42,7 @@ class MergeConfig:
     pose_tolerance_s: float = 0.1
     voxel_m: float = 0.02
     thin_scans: bool = True
+    merge_voxel_m: float | None = None
 
     def __post_init__(self) -> None:
         if len(self.mount_xyz_m) != 3 or len(self.mount_rpy_deg) != 3:
@@ -42,6 +53,8 @@ class MergeConfig:
             raise ValueError(f"pose gaps must be positive, got {self.max_pose_gap_s}, {self.pose_tolerance_s}")
         if self.voxel_m <= 0:
             raise ValueError(f"voxel_m must be positive, got {self.voxel_m}")
+        if self.merge_voxel_m is not None and self.merge_voxel_m <= 0:
+            raise ValueError(f"merge_voxel_m must be positive, got {self.merge_voxel_m}")
 
 
 @dataclass(frozen=True)
@@ -123,6 +136,18 @@ def _voxel_keys(points: npt.NDArray[np.float64], voxel_m: float, origin: npt.NDA
     cells = ((points - origin) * (1.0 / voxel_m)).astype(np.int64)
     dims = cells.max(axis=0) + 1 if len(cells) else np.ones(3, np.int64)
     return (cells[:, 0] * dims[1] + cells[:, 1]) * dims[2] + cells[:, 2]
+
+
+def cloud_spacing_m(points_m: npt.NDArray[np.float64], sample: int = 20_000, seed: int = 0) -> float:
+    """Median nearest-neighbour distance of a cloud (on a random sample of its points)."""
+    from scipy.spatial import cKDTree
+
+    if len(points_m) < 2:
+        return 0.0
+    rng = np.random.default_rng(seed)
+    probe = points_m[rng.choice(len(points_m), min(sample, len(points_m)), replace=False)]
+    distance, _ = cKDTree(points_m).query(probe, k=2)
+    return float(np.median(distance[:, 1]))
 
 
 def voxel_thin(points: npt.NDArray[np.float64], voxel_m: float) -> npt.NDArray[np.int64]:
