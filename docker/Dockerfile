@@ -6,6 +6,7 @@ RUN apt-get update && apt-get install -y --no-install-recommends \
         python3-pip python3-numpy python3-scipy python3-yaml python3-colcon-common-extensions \
         ros-jazzy-sensor-msgs ros-jazzy-nav-msgs ros-jazzy-geometry-msgs ros-jazzy-std-srvs \
         ros-jazzy-visualization-msgs ros-jazzy-rosbag2-storage-mcap libusb-1.0-0 \
+        python3-matplotlib python3-numba python3-trimesh python3-plotly \
     && rm -rf /var/lib/apt/lists/*
 
 WORKDIR /holefill
@@ -13,7 +14,7 @@ WORKDIR /holefill
 # here: the image has ROS itself).
 RUN pip3 install --no-cache-dir open3d-cpu==0.20.0 numba==0.68.1 toppra==0.6.10 pyvrp==0.14.1 \
         rosbags==0.11.9 mcap==1.6.0 mcap-ros2-support pymavlink trimesh pycollada pye57 laspy lazrs \
-        matplotlib plotly psutil
+        psutil
 
 COPY src ros2_ws/src
 COPY ros2_ws/launch ros2_ws/launch

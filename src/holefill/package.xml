@@ -8,11 +8,13 @@
   <license>Apache-2.0</license>
 
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <!-- From PyPI (no rosdep key), pinned in requirements.txt: pye57, laspy and lazrs (E57, LAS/LAZ reading). -->
 
   <test_depend>python3-pytest</test_depend>
 

@@ -12,15 +12,22 @@
   <exec_depend>scan_area_planner</exec_depend>
   <exec_depend>gtsp_solver</exec_depend>
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
-  <exec_depend>nav_msgs</exec_depend>
-  <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>std_srvs</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
+  <exec_depend>nav_msgs</exec_depend>
   <exec_depend>visualization_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
+  <exec_depend>python3-numba</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-trimesh</exec_depend>
+  <exec_depend>python3-plotly</exec_depend>
+  <!-- From PyPI (no rosdep key), pinned in requirements.txt: open3d-cpu, toppra, pymavlink, rosbags, mcap, pycollada (ray casting, time parametrization, MAVLink, MCAP recording, COLLADA meshes). -->
 
   <test_depend>python3-pytest</test_depend>
 
