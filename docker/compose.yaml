@@ -13,7 +13,8 @@ services:
       - ros2
       - launch
       - /holefill/ros2_ws/launch/holefill.launch.py
-      - cloud_file:=/data/cloud.ply
+      - cloud:=/data/cloud.ply
+      - mesh:=/data/mesh.ply
       - connection:=udpin:0.0.0.0:14540
-      - use_sitl:=false
-      - record:=/out/flight.mcap
+      - sitl:=false
+      - record:=/out/flight
