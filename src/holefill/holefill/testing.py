@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import itertools
 import os
-import signal
 import subprocess
 import sys
 import tempfile
@@ -19,6 +18,8 @@ from importlib.metadata import entry_points
 from pathlib import Path
 from types import TracebackType
 from typing import Any
+
+from holefill.processes import parameter_text, ros_environment, stop_process_group
 
 __all__ = ["NodeProcess", "RosProbe", "free_domain_id", "ros_environment"]
 
@@ -30,30 +31,12 @@ def free_domain_id() -> int:
     return 1 + (os.getpid() * 7 + next(_counter)) % 100
 
 
-def ros_environment(domain_id: int, base: Mapping[str, str] | None = None) -> dict[str, str]:
-    """Environment for an isolated node process in ``domain_id``."""
-    env = dict(os.environ if base is None else base)
-    env["ROS_DOMAIN_ID"] = str(domain_id)
-    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-    env.setdefault("AMENT_PREFIX_PATH", sys.prefix)
-    env["PYTHONUNBUFFERED"] = "1"
-    return env
-
-
 def _entry_point_target(name: str) -> tuple[str, str]:
     matches = [ep for ep in entry_points(group="console_scripts") if ep.name == name]
     if not matches:
         raise LookupError(f"no console script {name!r} is installed")
     module, _, attr = matches[0].value.partition(":")
     return module, attr
-
-
-def _parameter_text(value: Any) -> str:
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, (list, tuple)):
-        return "[" + ",".join(_parameter_text(v) for v in value) + "]"
-    return str(value)
 
 
 class NodeProcess:
@@ -81,7 +64,7 @@ class NodeProcess:
             module, attr = _entry_point_target(entry_point)
         code = f"import sys; from {module} import {attr} as main; sys.exit(main())"
         command = [sys.executable, "-c", code, *args]
-        ros_args = [a for k, v in (params or {}).items() for a in ("-p", f"{k}:={_parameter_text(v)}")]
+        ros_args = [a for k, v in (params or {}).items() for a in ("-p", f"{k}:={parameter_text(v)}")]
         ros_args += [a for k, v in (remaps or {}).items() for a in ("-r", f"{k}:={v}")]
         if ros and ros_args:
             command += ["--ros-args", *ros_args]
@@ -139,18 +122,7 @@ class NodeProcess:
         process = self._process
         if process is None:
             return None
-        for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
-            if process.poll() is not None:
-                break
-            try:
-                os.killpg(process.pid, sig)
-            except ProcessLookupError:
-                break
-            try:
-                process.wait(timeout=timeout_s)
-            except subprocess.TimeoutExpired:
-                continue
-        return process.wait()
+        return stop_process_group(process, timeout_s)
 
 
 class RosProbe:

@@ -8,8 +8,6 @@ Teardown sends SIGINT, then SIGTERM, then SIGKILL to each node's own process gro
 
 from __future__ import annotations
 
-import os
-import signal
 import subprocess
 import sys
 import time
@@ -19,6 +17,8 @@ from importlib.metadata import entry_points
 from pathlib import Path
 from types import TracebackType
 from typing import Any
+
+from holefill.processes import parameter_text, ros_environment, stop_process_group
 
 from uav_sim_bridge.evaluation.errors import GraphError
 
@@ -36,21 +36,8 @@ def default_params_file() -> Path:
 
 
 def graph_environment(domain_id: int) -> dict[str, str]:
-    """Environment of a node process: its domain, discovery on this host only, unbuffered output."""
-    env = dict(os.environ)
-    env["ROS_DOMAIN_ID"] = str(domain_id)
-    env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    env.setdefault("AMENT_PREFIX_PATH", sys.prefix)
-    env["PYTHONUNBUFFERED"] = "1"
-    return env
-
-
-def _parameter_text(value: Any) -> str:
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, (list, tuple)):
-        return "[" + ",".join(_parameter_text(v) for v in value) + "]"
-    return str(value)
+    """Environment of a node process: its domain, discovery on this host unless the user chose otherwise."""
+    return ros_environment(domain_id, force_localhost=False)
 
 
 def _console_target(script: str) -> tuple[str, str]:
@@ -81,7 +68,7 @@ class NodeSpec:
             if params_file is not None:
                 argv += ["--params-file", str(params_file)]
             for key, value in self.params.items():
-                argv += ["-p", f"{key}:={_parameter_text(value)}"]
+                argv += ["-p", f"{key}:={parameter_text(value)}"]
         return argv
 
 
@@ -162,18 +149,7 @@ class ProcessGraph:
         proc = self._procs.pop(name, None)
         if proc is None:
             return None
-        for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
-            if proc.poll() is not None:
-                break
-            try:
-                os.killpg(proc.pid, sig)
-            except ProcessLookupError:
-                break
-            try:
-                proc.wait(timeout=timeout_s)
-            except subprocess.TimeoutExpired:
-                continue
-        return proc.wait()
+        return stop_process_group(proc, timeout_s)
 
     def stop_all(self) -> None:
         """Stop every node, the last started first."""
