@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import ast
+import os
 import shutil
 import subprocess
+import sys
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
@@ -55,7 +57,7 @@ def test_package_xml_declares_the_holefill_packages_it_imports(package: str) -> 
 
 @pytest.mark.slow
 def test_colcon_builds_the_workspace_with_scripts_where_ros2_run_looks(tmp_path: Path) -> None:
-    colcon = shutil.which("colcon")
+    colcon = shutil.which("colcon", path=os.pathsep.join([str(Path(sys.executable).parent), os.environ.get("PATH", "")]))
     if colcon is None:
         pytest.skip("colcon is not installed")
     result = subprocess.run(
