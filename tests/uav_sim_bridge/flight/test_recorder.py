@@ -111,3 +111,30 @@ def test_pace_waits_for_recorded_offsets() -> None:
     list(pace(msgs, rate=2.0, clock=lambda: now[0], sleep=sleep))
     assert slept == pytest.approx([0.25, 0.75])
 
+
+
+def test_recording_decodes_with_the_mcap_reference_reader(tmp_path: Path) -> None:
+    """What ros2 bag's MCAP storage and Foxglove read: ros2msg schemas, CDR, one channel per topic."""
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+
+    bag = tmp_path / "rec"
+    points = np.random.default_rng(4).normal(size=(64, 3))
+    with ScanRecorder(bag) as rec:
+        rec.add_topic("uav/lidar/points", "sensor_msgs/msg/PointCloud2")
+        rec.add_topic("uav/state", "std_msgs/msg/String")
+        rec.write("uav/lidar/points", 5_000, serialize_message(to_pointcloud2(points, frame_id="lidar", stamp_ns=5_000)))
+        rec.write("uav/state", 6_000, serialize_message(String(data='{"state": "landed"}')))
+    files = list(bag.glob("*.mcap"))
+    assert len(files) == 1
+    with files[0].open("rb") as stream:
+        reader = make_reader(stream, decoder_factories=[DecoderFactory()])
+        schemas = {s.name: s.encoding for s in reader.get_summary().schemas.values()}
+        assert schemas == {"sensor_msgs/msg/PointCloud2": "ros2msg", "std_msgs/msg/String": "ros2msg"}
+        decoded = {channel.topic: (channel.message_encoding, message.log_time, msg)
+                   for _, channel, message, msg in reader.iter_decoded_messages()}
+    encoding, log_time, cloud = decoded["uav/lidar/points"]
+    assert encoding == "cdr" and log_time == 5_000
+    assert cloud.header.frame_id == "lidar" and cloud.width == 64 and cloud.point_step == 12
+    assert np.allclose(np.frombuffer(bytes(cloud.data), dtype="<f4").reshape(-1, 3), points.astype(np.float32))
+    assert decoded["uav/state"][2].data == '{"state": "landed"}'
