@@ -183,3 +183,19 @@ def test_mission_upload_survives_dropped_mission_requests(
                 total = current.get(timeout=5).total
     assert dropped["n"] == 3 and len(relay.dropped) == 3
     assert total == len(items)
+
+
+def test_low_battery_returns_to_the_take_off_point_and_lands(
+    sitl_factory: Callable[..., tuple[int, object]], short_plan: FlightPlan
+) -> None:
+    port, _ = sitl_factory()
+    # the SITL reports 100 %; a threshold above that makes the first airborne reading "low"
+    with MavlinkLink(LinkConfig(url=f"udpin:127.0.0.1:{port}")) as link:
+        ap = Autopilot(link, FRAME)
+        with MissionExecutor(ap, short_plan.trajectory, ExecutorConfig(low_battery_pct=100.5)) as ex:
+            _fly(ex)
+            status = ex.status()
+            final = ap.telemetry().position_map_m
+    assert status.state is FlightState.LANDED, status
+    assert any("low battery" in f for f in status.faults)
+    assert np.linalg.norm(final[:2] - short_plan.trajectory.positions_m[0][:2]) < 0.5
