@@ -15,8 +15,10 @@ from gtsp_solver.local_search import (
     _positions,
     _prefix,
     _two_opt_delta,
+    best_or_opt_move,
     cluster_optimize,
     edge_cost,
+    move_segment,
     sequence_cost,
 )
 
@@ -140,61 +142,14 @@ def _try_or_opt(D, X, zin, t, i, length, cluster_of, nbr, pos, fwd, bwd, eps, di
     if m - length < 3:
         return False
     i = i % m
-    s0 = t[i]
-    sl = t[(i + length - 1) % m]
-    p = t[(i - 1) % m]
-    q = t[(i + length) % m]
-    fwd_int = 0.0
-    rev_int = 0.0
-    for k in range(length - 1):
-        u = t[(i + k) % m]
-        v = t[(i + k + 1) % m]
-        fwd_int += edge_cost(D, X, zin, u, v)
-        rev_int += edge_cost(D, X, zin, v, u)
-    gain = (edge_cost(D, X, zin, p, s0) + edge_cost(D, X, zin, sl, q)
-            - edge_cost(D, X, zin, p, q))
-    best = gain - eps
-    best_j = -1
-    best_rev = False
-    for end in range(2):
-        ce = cluster_of[s0] if end == 0 else cluster_of[sl]
-        for r in range(nbr.shape[1]):
-            jn = pos[nbr[ce, r]]
-            for shift in range(2):
-                j = (jn - shift) % m
-                # the edge (t[j], t[j+1]) must lie outside the segment and its ends
-                if (j - (i - 1)) % m <= length:
-                    continue
-                a = t[j]
-                b = t[(j + 1) % m]
-                e = edge_cost(D, X, zin, a, b)
-                d_f = edge_cost(D, X, zin, a, s0) + edge_cost(D, X, zin, sl, b) - e
-                if d_f < best:
-                    best = d_f
-                    best_j = j
-                    best_rev = False
-                d_r = (edge_cost(D, X, zin, a, sl) + edge_cost(D, X, zin, s0, b) - e
-                       + rev_int - fwd_int)
-                if d_r < best:
-                    best = d_r
-                    best_j = j
-                    best_rev = True
+    best_j, best_rev = best_or_opt_move(D, X, zin, t, i, length, cluster_of, nbr, pos, eps)
     if best_j < 0:
         return False
-    for node in (p, q, s0, sl, t[best_j], t[(best_j + 1) % m]):
-        dirty[cluster_of[node]] = True
-    nr = m - length
-    at = (best_j - (i + length)) % m
-    for k in range(m):
-        buf[k] = t[(i + k) % m]
-    w = 0
-    for k in range(nr):
-        t[w] = buf[length + k]
-        w += 1
-        if k == at:
-            for s in range(length):
-                t[w] = buf[length - 1 - s] if best_rev else buf[s]
-                w += 1
+    for k in (-1, 0, length - 1, length):
+        dirty[cluster_of[t[(i + k) % m]]] = True
+    dirty[cluster_of[t[best_j]]] = True
+    dirty[cluster_of[t[(best_j + 1) % m]]] = True
+    move_segment(t, i, length, best_j, best_rev, buf)
     _refresh(D, X, zin, t, cluster_of, pos, fwd, bwd)
     return True
 

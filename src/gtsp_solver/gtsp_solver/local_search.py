@@ -225,76 +225,85 @@ def insertion_pass(D, X, zin, t, members, offsets, cluster_of, nbr, eps):  # typ
 
 
 @njit(cache=True)
+def best_or_opt_move(D, X, zin, t, i, length, cluster_of, nbr, pos, eps):  # type: ignore[no-untyped-def]
+    """Best gaining re-insertion of segment t[i..i+length-1] next to a neighbour cluster of
+    either end, forward or reversed: ``(j, reversed)`` to go after t[j], or ``(-1, False)``."""
+    m = t.size
+    s0 = t[i]
+    sl = t[(i + length - 1) % m]
+    p = t[(i - 1) % m]
+    q = t[(i + length) % m]
+    fwd_int = 0.0
+    rev_int = 0.0
+    for k in range(length - 1):
+        u = t[(i + k) % m]
+        v = t[(i + k + 1) % m]
+        fwd_int += edge_cost(D, X, zin, u, v)
+        rev_int += edge_cost(D, X, zin, v, u)
+    gain = edge_cost(D, X, zin, p, s0) + edge_cost(D, X, zin, sl, q) - edge_cost(D, X, zin, p, q)
+    best = gain - eps
+    best_j = -1
+    best_rev = False
+    for end in range(2):
+        ce = cluster_of[s0] if end == 0 else cluster_of[sl]
+        for r in range(nbr.shape[1]):
+            jn = pos[nbr[ce, r]]
+            for shift in range(2):
+                j = (jn - shift) % m
+                # the edge (t[j], t[j+1]) must lie outside the segment and its ends
+                if (j - (i - 1)) % m <= length:
+                    continue
+                a = t[j]
+                b = t[(j + 1) % m]
+                e = edge_cost(D, X, zin, a, b)
+                d_f = edge_cost(D, X, zin, a, s0) + edge_cost(D, X, zin, sl, b) - e
+                if d_f < best:
+                    best = d_f
+                    best_j = j
+                    best_rev = False
+                d_r = edge_cost(D, X, zin, a, sl) + edge_cost(D, X, zin, s0, b) - e + rev_int - fwd_int
+                if d_r < best:
+                    best = d_r
+                    best_j = j
+                    best_rev = True
+    return best_j, best_rev
+
+
+@njit(cache=True)
+def move_segment(t, i, length, j, reverse, buf):  # type: ignore[no-untyped-def]
+    """Move segment t[i..i+length-1] (reversed if asked) to follow t[j], in place; ``buf`` holds m."""
+    m = t.size
+    for k in range(m):
+        buf[k] = t[(i + k) % m]
+    at = (j - (i + length)) % m
+    w = 0
+    for k in range(m - length):
+        t[w] = buf[length + k]
+        w += 1
+        if k == at:
+            for s in range(length):
+                t[w] = buf[length - 1 - s] if reverse else buf[s]
+                w += 1
+
+
+@njit(cache=True)
 def or_opt_pass(D, X, zin, t, cluster_of, nbr, eps, max_len):  # type: ignore[no-untyped-def]
     """Move segments of 2..max_len clusters next to a neighbour cluster of either end, forward
     or reversed; in place, returns whether any move gained."""
     m = t.size
     improved = False
-    rest = np.empty(m, dtype=t.dtype)
-    seg = np.empty(max(max_len, 1), dtype=t.dtype)
+    buf = np.empty(m, dtype=t.dtype)
     pos = np.empty(cluster_of.max() + 2, dtype=np.int64)
     for length in range(2, max_len + 1):
         if m - length < 3:
             break
         _positions(t, cluster_of, pos)
-        for i0 in range(m):
-            i = i0
-            s0 = t[i]
-            sl = t[(i + length - 1) % m]
-            p = t[(i - 1) % m]
-            q = t[(i + length) % m]
-            fwd_int = 0.0
-            rev_int = 0.0
-            for k in range(length - 1):
-                u = t[(i + k) % m]
-                v = t[(i + k + 1) % m]
-                fwd_int += edge_cost(D, X, zin, u, v)
-                rev_int += edge_cost(D, X, zin, v, u)
-            gain = (edge_cost(D, X, zin, p, s0) + edge_cost(D, X, zin, sl, q)
-                    - edge_cost(D, X, zin, p, q))
-            best = gain - eps
-            best_j = -1
-            best_rev = False
-            for end in range(2):
-                ce = cluster_of[s0] if end == 0 else cluster_of[sl]
-                for r in range(nbr.shape[1]):
-                    jn = pos[nbr[ce, r]]
-                    for shift in range(2):
-                        j = (jn - shift) % m
-                        # the edge (t[j], t[j+1]) must lie outside the segment and its ends
-                        if (j - (i - 1)) % m <= length:
-                            continue
-                        a = t[j]
-                        b = t[(j + 1) % m]
-                        e = edge_cost(D, X, zin, a, b)
-                        d_f = edge_cost(D, X, zin, a, s0) + edge_cost(D, X, zin, sl, b) - e
-                        if d_f < best:
-                            best = d_f
-                            best_j = j
-                            best_rev = False
-                        d_r = (edge_cost(D, X, zin, a, sl) + edge_cost(D, X, zin, s0, b) - e
-                               + rev_int - fwd_int)
-                        if d_r < best:
-                            best = d_r
-                            best_j = j
-                            best_rev = True
+        for i in range(m):
+            best_j, best_rev = best_or_opt_move(D, X, zin, t, i, length, cluster_of, nbr, pos, eps)
             if best_j < 0:
                 continue
             improved = True
-            for k in range(length):
-                seg[k] = t[(i + k) % m]
-            nr = m - length
-            for k in range(nr):
-                rest[k] = t[(i + length + k) % m]
-            at = (best_j - (i + length)) % m
-            w = 0
-            for k in range(nr):
-                t[w] = rest[k]
-                w += 1
-                if k == at:
-                    for s in range(length):
-                        t[w] = seg[length - 1 - s] if best_rev else seg[s]
-                        w += 1
+            move_segment(t, i, length, best_j, best_rev, buf)
             _positions(t, cluster_of, pos)
     return improved
 
