@@ -231,7 +231,7 @@ def bench_recording(speed_factor: float, minutes: float, kill_after_s: float) ->
     from uav_sim_bridge.flight.replay import recording_topics
 
     rate_hz = 10.0 * speed_factor
-    count = int(round(minutes * 60.0 * 10.0))
+    count = round(minutes * 60.0 * 10.0)
     tmp = Path(tempfile.mkdtemp(prefix="holefill-bench-rec-"))
     env = ros_environment(free_domain_id())
     out: dict[str, Any] = {"rate_hz_wall": rate_hz, "scan_points": 64 * 1024, "sim_minutes": minutes}

@@ -12,7 +12,7 @@ import pytest
 os.environ.setdefault("AMENT_PREFIX_PATH", sys.prefix)
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 
-from holefill.testing import RosProbe, free_domain_id  # noqa: E402
+from holefill.testing import RosProbe, free_domain_id
 
 #: ``../shared`` beside the project root: real scans, meshes and GTSP-LIB (absent on a user's clone).
 SHARED_DIR = Path(__file__).resolve().parents[1].parent / "shared"

@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-from rclpy.node import Node
-from sensor_msgs.msg import PointCloud2
-
 from holefill.node import guarded_callback, run_node
 from holefill.pointcloud2 import pointcloud2_to_arrays, to_pointcloud2
 from holefill.qos import LATCHED_QOS
+from rclpy.node import Node
+from sensor_msgs.msg import PointCloud2
 
 
 class Relay(Node):

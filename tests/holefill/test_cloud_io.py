@@ -6,7 +6,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from holefill.cloud_io import lzf_decompress, read_cloud, write_ply
 from holefill.errors import CloudFormatError
 

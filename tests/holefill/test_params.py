@@ -6,7 +6,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import pytest
-
 from holefill.errors import ConfigError
 from holefill.params import config_to_dict, declare_config, load_config, parse_overrides
 

@@ -6,8 +6,6 @@ import array
 
 import numpy as np
 import pytest
-from sensor_msgs.msg import PointCloud2, PointField
-
 from holefill.errors import MessageError
 from holefill.pointcloud2 import (
     pointcloud2_to_arrays,
@@ -16,6 +14,7 @@ from holefill.pointcloud2 import (
     to_pointcloud2,
 )
 from holefill.stamps import from_time_msg
+from sensor_msgs.msg import PointCloud2, PointField
 
 
 def _manual_cloud(values: np.ndarray, fields: list[PointField], point_step: int, big: bool, height: int = 1) -> PointCloud2:

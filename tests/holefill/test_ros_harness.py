@@ -6,12 +6,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from sensor_msgs.msg import PointCloud2
-
 from holefill.cloud_io import write_ply
 from holefill.pointcloud2 import pointcloud2_to_arrays
 from holefill.qos import LATCHED_QOS
 from holefill.testing import NodeProcess, RosProbe
+from sensor_msgs.msg import PointCloud2
 
 pytestmark = pytest.mark.ros
 

@@ -357,7 +357,7 @@ class Autopilot:
         if as_int:
             args = (
                 tsys, tcomp, seq, mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, *common,
-                int(round(wp.lat_deg * 1e7)), int(round(wp.lon_deg * 1e7)), float(wp.rel_alt_m),
+                round(wp.lat_deg * 1e7), round(wp.lon_deg * 1e7), float(wp.rel_alt_m),
                 mavlink.MAV_MISSION_TYPE_MISSION,
             )
             return "mission_item_int_send", args

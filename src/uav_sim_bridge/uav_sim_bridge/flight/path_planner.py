@@ -10,6 +10,7 @@ the shortened roadmap length otherwise, so the tour is optimal for what is actua
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass
 
 import numba
@@ -129,7 +130,7 @@ def _shortened_lengths(
 def _densify(points: npt.NDArray[np.float64], spacing_m: float) -> npt.NDArray[np.float64]:
     """The polyline with extra points every ``spacing_m`` along each segment."""
     out = [points[:1]]
-    for a, b in zip(points[:-1], points[1:], strict=True):
+    for a, b in itertools.pairwise(points):
         n = max(1, int(np.ceil(np.linalg.norm(b - a) / spacing_m)))
         out.append(a + np.linspace(0.0, 1.0, n + 1)[1:, None] * (b - a))
     return np.vstack(out)
@@ -149,7 +150,7 @@ class PathPlanner:
         free = np.argwhere(~self.grid.blocked)
         if len(free) == 0:
             raise PlanningError("the occupancy grid has no free cell: nothing to fly through")
-        block = max(1, int(round(self.config.roadmap_spacing_m / self.grid.resolution_m)))
+        block = max(1, round(self.config.roadmap_spacing_m / self.grid.resolution_m))
         coarse = free // block
         key = np.ravel_multi_index(coarse.T, tuple(coarse.max(axis=0) + 1))
         if self.grid.distance_m is not None:
