@@ -271,7 +271,7 @@ def plan_flight(
     yaws = np.asarray(viewpoint_yaws_rad, dtype=np.float64).reshape(-1)
     if len(vps) != len(yaws):
         raise PlanningError(f"{len(vps)} viewpoints but {len(yaws)} yaws")
-    takeoff = np.asarray(start_m, dtype=np.float64).reshape(3) + [0.0, 0.0, cfg.takeoff_height_m]
+    takeoff = np.asarray(start_m, dtype=np.float64).reshape(3) + np.array([0.0, 0.0, cfg.takeoff_height_m])
     takeoff = grid.nearest_free(takeoff)
     anchors = [takeoff, *vps]
     first_yaw = float(yaws[0]) if len(yaws) else 0.0
