@@ -15,9 +15,11 @@ from gtsp_solver.local_search import (
     _positions,
     _prefix,
     _two_opt_delta,
+    best_insertion_move,
     best_or_opt_move,
     cluster_optimize,
     edge_cost,
+    move_node,
     move_segment,
     sequence_cost,
 )
@@ -78,41 +80,11 @@ def _try_insertion(D, X, zin, t, c, members, offsets, cluster_of, nbr, pos, fwd,
     node in place (GK "insertion"); applied if it gains."""
     m = t.size
     i = pos[c]
-    p = t[(i - 1) % m]
-    x = t[i]
-    q = t[(i + 1) % m]
-    base = edge_cost(D, X, zin, p, q)
-    gain = edge_cost(D, X, zin, p, x) + edge_cost(D, X, zin, x, q) - base
-    best = gain - eps
-    best_j = -1
-    best_v = -1
-    for k in range(offsets[c], offsets[c + 1]):
-        v = members[k]
-        ins = edge_cost(D, X, zin, p, v) + edge_cost(D, X, zin, v, q) - base
-        if ins < best:
-            best = ins
-            best_j = -2
-            best_v = v
-    for r in range(nbr.shape[1]):
-        jn = pos[nbr[c, r]]
-        for shift in range(2):
-            j = (jn - shift) % m
-            if j == i or j == (i - 1) % m:
-                continue
-            a = t[j]
-            b = t[(j + 1) % m]
-            e = edge_cost(D, X, zin, a, b)
-            for k in range(offsets[c], offsets[c + 1]):
-                v = members[k]
-                ins = edge_cost(D, X, zin, a, v) + edge_cost(D, X, zin, v, b) - e
-                if ins < best:
-                    best = ins
-                    best_j = j
-                    best_v = v
+    best_j, best_v = best_insertion_move(D, X, zin, t, c, i, members, offsets, nbr, pos, eps)
     if best_j == -1:
         return False
-    dirty[cluster_of[p]] = True
-    dirty[cluster_of[q]] = True
+    dirty[cluster_of[t[(i - 1) % m]]] = True
+    dirty[cluster_of[t[(i + 1) % m]]] = True
     dirty[c] = True
     if best_j == -2:
         t[i] = best_v
@@ -120,16 +92,7 @@ def _try_insertion(D, X, zin, t, c, members, offsets, cluster_of, nbr, pos, fwd,
         return True
     dirty[cluster_of[t[best_j]]] = True
     dirty[cluster_of[t[(best_j + 1) % m]]] = True
-    w = 0
-    for k in range(m):
-        if k == i:
-            continue
-        buf[w] = t[k]
-        w += 1
-        if k == best_j:
-            buf[w] = best_v
-            w += 1
-    t[:] = buf
+    move_node(t, i, best_j, best_v, buf)
     _refresh(D, X, zin, t, cluster_of, pos, fwd, bwd)
     return True
 

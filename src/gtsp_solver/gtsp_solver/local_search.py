@@ -161,6 +161,61 @@ def two_opt_pass(D, X, zin, t, cluster_of, nbr, eps):  # type: ignore[no-untyped
 
 
 @njit(cache=True)
+def best_insertion_move(D, X, zin, t, c, i, members, offsets, nbr, pos, eps):  # type: ignore[no-untyped-def]
+    """Best gaining GK insertion of cluster c (at t[i]) with its best node: ``(j, v)`` to put
+    node v after t[j], ``(-2, v)`` to re-pick v in place, or ``(-1, -1)``."""
+    m = t.size
+    p = t[(i - 1) % m]
+    x = t[i]
+    q = t[(i + 1) % m]
+    base = edge_cost(D, X, zin, p, q)
+    gain = edge_cost(D, X, zin, p, x) + edge_cost(D, X, zin, x, q) - base
+    best = gain - eps
+    best_j = -1
+    best_v = -1
+    for k in range(offsets[c], offsets[c + 1]):
+        v = members[k]
+        ins = edge_cost(D, X, zin, p, v) + edge_cost(D, X, zin, v, q) - base
+        if ins < best:
+            best = ins
+            best_j = -2
+            best_v = v
+    for r in range(nbr.shape[1]):
+        jn = pos[nbr[c, r]]
+        for shift in range(2):
+            j = (jn - shift) % m
+            if j == i or j == (i - 1) % m:
+                continue
+            a = t[j]
+            b = t[(j + 1) % m]
+            e = edge_cost(D, X, zin, a, b)
+            for k in range(offsets[c], offsets[c + 1]):
+                v = members[k]
+                ins = edge_cost(D, X, zin, a, v) + edge_cost(D, X, zin, v, b) - e
+                if ins < best:
+                    best = ins
+                    best_j = j
+                    best_v = v
+    return best_j, best_v
+
+
+@njit(cache=True)
+def move_node(t, i, j, v, buf):  # type: ignore[no-untyped-def]
+    """Remove t[i] and put node v after t[j], in place; ``buf`` holds m."""
+    m = t.size
+    w = 0
+    for k in range(m):
+        if k == i:
+            continue
+        buf[w] = t[k]
+        w += 1
+        if k == j:
+            buf[w] = v
+            w += 1
+    t[:] = buf
+
+
+@njit(cache=True)
 def insertion_pass(D, X, zin, t, members, offsets, cluster_of, nbr, eps):  # type: ignore[no-untyped-def]
     """Move each cluster, with its best node, next to a neighbour cluster or re-pick its node
     in place (GK "insertion"); in place, returns whether any move gained."""
@@ -173,53 +228,14 @@ def insertion_pass(D, X, zin, t, members, offsets, cluster_of, nbr, eps):  # typ
     _positions(t, cluster_of, pos)
     for c in range(offsets.size - 1):
         i = pos[c]
-        p = t[(i - 1) % m]
-        x = t[i]
-        q = t[(i + 1) % m]
-        base = edge_cost(D, X, zin, p, q)
-        gain = edge_cost(D, X, zin, p, x) + edge_cost(D, X, zin, x, q) - base
-        best = gain - eps
-        best_j = -1
-        best_v = -1
-        for k in range(offsets[c], offsets[c + 1]):
-            v = members[k]
-            ins = edge_cost(D, X, zin, p, v) + edge_cost(D, X, zin, v, q) - base
-            if ins < best:
-                best = ins
-                best_j = -2
-                best_v = v
-        for r in range(nbr.shape[1]):
-            jn = pos[nbr[c, r]]
-            for shift in range(2):
-                j = (jn - shift) % m
-                if j == i or j == (i - 1) % m:
-                    continue
-                a = t[j]
-                b = t[(j + 1) % m]
-                e = edge_cost(D, X, zin, a, b)
-                for k in range(offsets[c], offsets[c + 1]):
-                    v = members[k]
-                    ins = edge_cost(D, X, zin, a, v) + edge_cost(D, X, zin, v, b) - e
-                    if ins < best:
-                        best = ins
-                        best_j = j
-                        best_v = v
+        best_j, best_v = best_insertion_move(D, X, zin, t, c, i, members, offsets, nbr, pos, eps)
         if best_j == -1:
             continue
         improved = True
         if best_j == -2:
             t[i] = best_v
             continue
-        w = 0
-        for k in range(m):
-            if k == i:
-                continue
-            buf[w] = t[k]
-            w += 1
-            if k == best_j:
-                buf[w] = best_v
-                w += 1
-        t[:] = buf
+        move_node(t, i, best_j, best_v, buf)
         _positions(t, cluster_of, pos)
     return improved
 
