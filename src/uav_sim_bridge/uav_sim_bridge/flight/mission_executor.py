@@ -70,6 +70,8 @@ class ExecutorConfig:
     prestream_s: float = 1.5
     takeoff_tolerance_m: float = 0.35
     max_lag_m: float = 1.0
+    viewpoint_tolerance_m: float = 0.15
+    viewpoint_settle_s: float = 5.0
     low_battery_pct: float = 20.0
     geofence_min_m: tuple[float, float, float] | None = None
     geofence_max_m: tuple[float, float, float] | None = None
@@ -81,7 +83,8 @@ class ExecutorConfig:
     def __post_init__(self) -> None:
         if not self.setpoint_rate_hz >= 2.0:
             raise ValueError(f"setpoint_rate_hz must be >= 2 (PX4 needs > 2 Hz), got {self.setpoint_rate_hz}")
-        for name in ("takeoff_tolerance_m", "max_lag_m", "connect_timeout_s", "takeoff_timeout_s", "land_timeout_s"):
+        for name in ("takeoff_tolerance_m", "max_lag_m", "viewpoint_tolerance_m", "viewpoint_settle_s",
+                     "connect_timeout_s", "takeoff_timeout_s", "land_timeout_s"):
             if not getattr(self, name) > 0.0:
                 raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
         if self.prestream_s < 1.0:
@@ -369,6 +372,7 @@ class MissionExecutor:
         period = 1.0 / self.config.setpoint_rate_hz
         duration = self.trajectory.duration_s
         returning = False
+        settle_since: float | None = None
         last_boot_ms: int | None = None
         wall_deadline = time.monotonic() + self.config.flight_timeout_s
         while not self._stop.is_set():
@@ -419,7 +423,10 @@ class MissionExecutor:
                 tau = self._s.tau_s
             sp_pos, _, _ = self.trajectory.sample(tau)
             if np.linalg.norm(tel.position_map_m - sp_pos) < self.config.max_lag_m:
-                tau = max(0.0, tau - dt) if returning else min(duration, tau + dt)
+                if returning:
+                    tau = max(0.0, tau - dt)
+                else:
+                    tau, settle_since = self._advance_to_viewpoint(tau, dt, tel.position_map_m, settle_since)
             with self._lock:
                 self._s.tau_s = tau
             self._setpoint_at(tau, still=returning)
@@ -432,6 +439,29 @@ class MissionExecutor:
             aborted = self._s.abort_requested
         self._land()
         self._set(FlightState.ABORTED if aborted else FlightState.LANDED, "aborted and landed" if aborted else "landed")
+
+    def _advance_to_viewpoint(
+        self, tau: float, dt: float, position_map_m: npt.NDArray[np.float64], settle_since: float | None
+    ) -> tuple[float, float | None]:
+        """Advance the trajectory clock, but hold it at the next stop viewpoint until the vehicle is
+        within ``viewpoint_tolerance_m`` of it (at most ``viewpoint_settle_s``), so each scan is
+        taken where it was planned; returns the new clock and when the current hold began."""
+        ahead = min(self.trajectory.duration_s, tau + dt)
+        gates = self.trajectory.viewpoint_times_s
+        gates = gates[(gates >= tau) & (gates < ahead)]
+        if len(gates) == 0:
+            return ahead, None
+        gate = float(gates[0])
+        gate_position, gate_velocity, _ = self.trajectory.sample(gate)
+        if np.linalg.norm(gate_velocity) > 1e-3:  # a pass-through viewpoint: no hold
+            return ahead, None
+        arrived = np.linalg.norm(position_map_m - gate_position) < self.config.viewpoint_tolerance_m
+        now = time.monotonic()
+        if settle_since is None:
+            settle_since = now
+        if arrived or now - settle_since > self.config.viewpoint_settle_s:
+            return ahead, None
+        return gate, settle_since
 
     def _recover_link(self, tel: Telemetry | None) -> None:
         ap = self.autopilot
