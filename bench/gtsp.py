@@ -112,6 +112,14 @@ def run_viewpoints(args: argparse.Namespace) -> int:
     return 0
 
 
+def write_partial(name: str, args: argparse.Namespace, rows: list[dict]) -> None:
+    """Save the runs so far, so an interrupted multi-hour run keeps what it measured."""
+    out = ROOT / "bench" / "results" / f"{name}.partial.json"
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps({"limit_s": args.limit, "seeds": args.seeds, "runs": rows},
+                              indent=2) + "\n")
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--limit", type=float, default=30.0, help="seconds per run (default 30)")
@@ -170,6 +178,7 @@ def main() -> int:
                 line += f" {peer_cost:9.0f} {row['pyvrp_gap_pct']:7.3f}"
             rows.append(row)
             print(line, flush=True)
+            write_partial(args.name, args, rows)
     gaps = [r["gap_pct"] for r in rows]
     summary = {"limit_s": args.limit, "seeds": args.seeds, "instances": len(names),
                "runs": len(rows), "mean_gap_pct": statistics.fmean(gaps),
@@ -184,6 +193,7 @@ def main() -> int:
     out = ROOT / "bench" / "results" / f"{args.name}.json"
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps({"summary": summary, "runs": rows}, indent=2) + "\n")
+    (out.parent / f"{args.name}.partial.json").unlink(missing_ok=True)
     print(f"wrote {out}", file=sys.stderr)
     return 0
 
