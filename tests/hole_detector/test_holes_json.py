@@ -1,4 +1,4 @@
-"""holes.json round trip and validation."""
+"""The detector's holes.json round-trips through the shared reader unchanged."""
 
 from __future__ import annotations
 
@@ -6,10 +6,9 @@ import json
 from pathlib import Path
 
 import numpy as np
-import pytest
-from hole_detector.errors import DetectorError
-from hole_detector.holes_json import read_holes_json, write_holes_json
+from hole_detector.holes_json import write_holes_json
 from hole_detector.pipeline import detect_holes
+from holefill.holes_json import read_holes_json
 
 
 def test_round_trip_keeps_every_hole_exactly(tmp_path: Path, make_annulus) -> None:
@@ -32,17 +31,3 @@ def test_document_has_the_contract_keys(tmp_path: Path, make_annulus) -> None:
     doc = json.loads(path.read_text())
     assert set(doc) == {"holes", "params", "timings_s"}
     assert set(doc["holes"][0]) == {"id", "boundary", "indices", "length_m", "centroid"}
-
-
-def test_malformed_hole_names_the_file(tmp_path: Path) -> None:
-    path = tmp_path / "bad.json"
-    path.write_text(json.dumps({"holes": [{"id": 0, "boundary": [[0, 0]]}]}))
-    with pytest.raises(DetectorError, match=r"bad\.json"):
-        read_holes_json(path)
-
-
-def test_not_json_is_a_detector_error(tmp_path: Path) -> None:
-    path = tmp_path / "garbage.json"
-    path.write_text("{nope")
-    with pytest.raises(DetectorError, match="not valid JSON"):
-        read_holes_json(path)

@@ -2,9 +2,9 @@ import json
 
 import numpy as np
 import pytest
+from holefill.errors import HolesFormatError
 from scan_area_planner.areas_json import read_areas, read_holes, write_areas
 from scan_area_planner.config import PlannerConfig, SensorModel
-from scan_area_planner.errors import AreasFormatError
 from scan_area_planner.pipeline import HoleInput, plan_scan_areas
 
 PARAMS = PlannerConfig(ransac_iterations=100)
@@ -41,10 +41,11 @@ def test_holes_json_as_the_detector_writes_it_is_read(tmp_path):
     ("content", "message"),
     [("{", "not valid JSON"), ('{"holes": 3}', "'holes' list"),
      ('{"holes": [{"id": 1, "boundary": [[0, 0]]}]}', "x 3 coordinates"),
-     ('{"holes": [{"id": 1, "boundary": []}, {"id": 1, "boundary": []}]}', "duplicate hole id")],
+     ('{"holes": [{"id": 1, "boundary": [[0, 0, 0], [1, 0, 0], [1, 1, 0]]},'
+      ' {"id": 1, "boundary": [[0, 0, 0], [1, 0, 0], [1, 1, 0]]}]}', "duplicate hole id")],
 )
 def test_malformed_holes_json_names_the_file_and_the_problem(tmp_path, content, message):
     path = tmp_path / "holes.json"
     path.write_text(content)
-    with pytest.raises(AreasFormatError, match=message):
+    with pytest.raises(HolesFormatError, match=message):
         read_holes(path)

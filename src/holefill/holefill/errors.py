@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-__all__ = ["CloudFormatError", "ConfigError", "HolefillError", "MessageError"]
+__all__ = ["CloudFormatError", "ConfigError", "HolefillError", "HolesFormatError", "MessageError"]
 
 
 class HolefillError(Exception):
@@ -11,6 +11,10 @@ class HolefillError(Exception):
 
 class CloudFormatError(HolefillError):
     """A point cloud file is missing, unreadable or malformed; the message names the file."""
+
+
+class HolesFormatError(HolefillError):
+    """A holes.json file is missing, unreadable or malformed; the message names the file and hole."""
 
 
 class MessageError(HolefillError):

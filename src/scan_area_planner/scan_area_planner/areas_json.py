@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 import numpy.typing as npt
+from holefill.holes_json import read_holes_json
 from holefill.params import config_to_dict
 
 from scan_area_planner.config import PlannerConfig, SensorModel
@@ -80,25 +81,8 @@ def _points(value: Any, where: str, *, count: int | None = None) -> npt.NDArray[
 
 
 def read_holes(path: str | Path) -> list[HoleInput]:
-    """The holes of a holes.json file (``{"holes": [{"id", "boundary", ...}]}``)."""
-    doc = _load_json(path)
-    if not isinstance(doc, dict) or not isinstance(doc.get("holes"), list):
-        raise AreasFormatError(f"{path}: expected an object with a 'holes' list")
-    holes = []
-    seen: set[int] = set()
-    for k, entry in enumerate(doc["holes"]):
-        where = f"{path}: holes[{k}]"
-        if not isinstance(entry, dict) or "boundary" not in entry or "id" not in entry:
-            raise AreasFormatError(f"{where}: each hole needs 'id' and 'boundary'")
-        hole_id = entry["id"]
-        if isinstance(hole_id, bool) or not isinstance(hole_id, int):
-            raise AreasFormatError(f"{where}: id must be an integer, got {hole_id!r}")
-        if hole_id in seen:
-            raise AreasFormatError(f"{where}: duplicate hole id {hole_id}")
-        seen.add(hole_id)
-        boundary = _points(entry["boundary"], f"{where}.boundary")
-        holes.append(HoleInput(hole_id=hole_id, boundary_m=boundary))
-    return holes
+    """The holes of a holes.json file, read by the shared reader (:mod:`holefill.holes_json`)."""
+    return [HoleInput(hole_id=h.id, boundary_m=h.boundary_m) for h in read_holes_json(path).holes]
 
 
 def _vec(v: npt.NDArray[np.float64]) -> list[float]:

@@ -2,13 +2,9 @@
 
 from __future__ import annotations
 
-import json
-from pathlib import Path
-
 import numpy as np
 import pytest
-from uav_sim_bridge.scene.errors import SceneError
-from uav_sim_bridge.scene.scoring import load_loops, score_holes
+from uav_sim_bridge.scene.scoring import score_holes
 from uav_sim_bridge.scene.truth import Hole, Truth
 
 
@@ -76,18 +72,3 @@ def test_reachable_only_drops_the_unreachable_hole(truth: Truth) -> None:
 def test_no_loops_scores_zero(truth: Truth) -> None:
     s = score_holes(truth, [], tolerance_m=0.05)
     assert (s.recall, s.precision, s.f1, s.boundary_recall) == (0.0, 0.0, 0.0, 0.0)
-
-
-def test_holes_json_loops_load(tmp_path: Path) -> None:
-    doc = {"holes": [{"id": 0, "boundary": [[0, 0, 0], [1, 0, 0], [1, 1, 0]]}], "params": {}}
-    (tmp_path / "holes.json").write_text(json.dumps(doc))
-    loops = load_loops(tmp_path / "holes.json")
-    assert len(loops) == 1 and loops[0].shape == (3, 3)
-
-
-def test_bad_holes_json_is_a_clear_error(tmp_path: Path) -> None:
-    (tmp_path / "holes.json").write_text('{"loops": []}')
-    with pytest.raises(SceneError, match="boundary loops"):
-        load_loops(tmp_path / "holes.json")
-    with pytest.raises(SceneError, match="does not exist"):
-        load_loops(tmp_path / "missing.json")

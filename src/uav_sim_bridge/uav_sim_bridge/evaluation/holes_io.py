@@ -2,14 +2,14 @@
 
 from __future__ import annotations
 
-import json
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
+from holefill import holes_json
 from uav_sim_bridge.evaluation.errors import EvaluationError
 from uav_sim_bridge.evaluation.evaluator import DetectedLoop
 
@@ -17,26 +17,8 @@ __all__ = ["detect_loops", "holes_summary", "loops_from_boundary_arrays", "read_
 
 
 def read_holes_json(path: str | Path) -> list[DetectedLoop]:
-    """The ``(id, boundary)`` loops of a ``holes.json`` file (ARCHITECTURE.md format)."""
-    file = Path(path)
-    try:
-        doc = json.loads(file.read_text())
-    except FileNotFoundError:
-        raise EvaluationError(f"{file}: holes file does not exist") from None
-    except (OSError, ValueError) as exc:
-        raise EvaluationError(f"{file}: not a readable holes.json ({exc})") from None
-    holes = doc.get("holes") if isinstance(doc, Mapping) else None
-    if not isinstance(holes, list):
-        raise EvaluationError(f"{file}: has no 'holes' list")
-    loops: list[DetectedLoop] = []
-    for k, hole in enumerate(holes):
-        try:
-            boundary = np.asarray(hole["boundary"], dtype=np.float64).reshape(-1, 3)
-        except (KeyError, TypeError, ValueError) as exc:
-            raise EvaluationError(f"{file}: hole {k} has no usable 'boundary' ({exc})") from None
-        if len(boundary) >= 3:
-            loops.append((int(hole.get("id", k)), boundary))
-    return loops
+    """The ``(id, boundary)`` loops of a ``holes.json`` file, read by :mod:`holefill.holes_json`."""
+    return [(h.id, h.boundary_m) for h in holes_json.read_holes_json(path).holes]
 
 
 def loops_from_boundary_arrays(
@@ -84,12 +66,11 @@ def holes_summary(loops: Sequence[DetectedLoop]) -> list[dict[str, Any]]:
     """``holes.json``-style entries for loops (id, boundary, length, centroid)."""
     rows = []
     for hid, loop in loops:
-        closed = np.vstack([loop, loop[:1]])
         rows.append(
             {
                 "id": int(hid),
                 "boundary": loop.tolist(),
-                "length_m": float(np.linalg.norm(np.diff(closed, axis=0), axis=1).sum()),
+                "length_m": holes_json.loop_length_m(loop),
                 "centroid": loop.mean(axis=0).tolist(),
             }
         )

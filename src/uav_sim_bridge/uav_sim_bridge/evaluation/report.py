@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -11,6 +10,7 @@ from typing import Any
 
 import numpy as np
 import numpy.typing as npt
+from holefill.jsonable import to_jsonable
 
 __all__ = ["SceneLayers", "write_html", "write_json", "write_png"]
 
@@ -32,25 +32,11 @@ class SceneLayers:
     title: str = "holefill"
 
 
-def _jsonable(value: Any) -> Any:
-    if isinstance(value, Mapping):
-        return {str(k): _jsonable(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_jsonable(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return _jsonable(value.tolist())
-    if isinstance(value, np.generic):
-        return _jsonable(value.item())
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    return value
-
-
 def write_json(path: str | Path, report: Mapping[str, Any]) -> Path:
     """Write the report as indented JSON (numpy values converted, NaN/inf as null)."""
     out = Path(path)
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(_jsonable(report), indent=2, allow_nan=False) + "\n")
+    out.write_text(json.dumps(to_jsonable(report), indent=2, allow_nan=False) + "\n")
     return out
 
 

@@ -17,10 +17,8 @@ t/4 so that distance to the loop means distance to its segments):
 
 from __future__ import annotations
 
-import json
 from collections.abc import Sequence
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 import numpy.typing as npt
@@ -29,7 +27,7 @@ from scipy.spatial import cKDTree
 from uav_sim_bridge.scene.errors import SceneError
 from uav_sim_bridge.scene.truth import Truth
 
-__all__ = ["HoleMatch", "HoleScores", "load_loops", "score_holes"]
+__all__ = ["HoleMatch", "HoleScores", "score_holes"]
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -72,19 +70,6 @@ class HoleScores:
             "tolerance_m": self.tolerance_m, "min_area_m2": self.min_area_m2,
             "matches": [m.__dict__ for m in self.matches],
         }
-
-
-def load_loops(path: str | Path) -> list[FloatArray]:
-    """The ordered boundary loops of a ``holes.json`` (``{"holes": [{"boundary": [[x,y,z],...]}]}``)."""
-    file = Path(path)
-    try:
-        document = json.loads(file.read_text())
-        loops = [np.asarray(h["boundary"], dtype=np.float64).reshape(-1, 3) for h in document["holes"]]
-    except FileNotFoundError:
-        raise SceneError(f"{file}: holes file does not exist") from None
-    except (OSError, ValueError, KeyError, TypeError) as exc:
-        raise SceneError(f"{file}: not a holes.json with boundary loops ({exc})") from None
-    return loops
 
 
 def _densify(loop: FloatArray, step_m: float) -> FloatArray:
