@@ -63,8 +63,8 @@ def _solve(cost: np.ndarray, clusters: list[np.ndarray], time_limit_s: float) ->
 def bench_planning(scene: Path, time_limit_s: float) -> dict[str, Any]:
     """Plan all three tours on one scene and measure them."""
     from holefill.cloud_io import read_points
+    from holefill.occupancy import GridConfig, OccupancyGrid
     from uav_sim_bridge.flight.cli import mesh_clearance_m
-    from uav_sim_bridge.flight.occupancy_grid import GridConfig, OccupancyGrid
     from uav_sim_bridge.flight.path_planner import PathPlanner, PlannerConfig
     from uav_sim_bridge.flight.trajectory import TrajectoryConfig, plan_flight
     from uav_sim_bridge.scene.mesh_io import load_mesh

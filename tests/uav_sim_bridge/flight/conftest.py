@@ -12,7 +12,7 @@ from collections.abc import Callable, Iterator
 import numpy as np
 import numpy.typing as npt
 import pytest
-from uav_sim_bridge.flight.occupancy_grid import GridConfig, OccupancyGrid
+from holefill.occupancy import GridConfig, OccupancyGrid
 from uav_sim_bridge.flight.path_planner import PathPlanner
 
 #: The door in the wall at x = 5 m spans these y values (metres).

@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from geometry_msgs.msg import PoseStamped
+from holefill.occupancy import GridConfig, OccupancyGrid
 from holefill.pointcloud2 import to_pointcloud2
 from holefill.qos import LATCHED_QOS, STATE_QOS
 from holefill.testing import NodeProcess, RosProbe
@@ -19,7 +20,6 @@ from rosbags.typesys import Stores, get_typestore
 from std_msgs.msg import Float64MultiArray, String
 from std_srvs.srv import Trigger
 from uav_sim_bridge.flight.messages import multiarray_to_matrix, path_to_poses, trajectory_to_path
-from uav_sim_bridge.flight.occupancy_grid import GridConfig, OccupancyGrid
 from uav_sim_bridge.flight.path_planner import PathPlanner
 from uav_sim_bridge.flight.trajectory import TrajectoryConfig, plan_flight
 from uav_sim_bridge.sitl.frames import quat_from_yaw

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from holefill.occupancy import OccupancyGrid
 from uav_sim_bridge.flight.errors import PlanningError
-from uav_sim_bridge.flight.occupancy_grid import OccupancyGrid
 from uav_sim_bridge.flight.path_planner import PathPlanner, PlannerConfig, pairwise_path_lengths
 
 
@@ -45,9 +45,24 @@ def test_cost_matrix_is_euclidean_where_visible_and_the_path_length_otherwise(
     assert np.allclose(np.diag(cost), 0.0)
     assert cost[0, 2] == pytest.approx(np.linalg.norm(pts[0] - pts[2]))
     assert cost[0, 1] > np.linalg.norm(pts[0] - pts[1]) + 1.0
-    # The matrix pulls the roadmap chain once; the flown leg is pulled again on a finer polyline.
-    flown = room_planner.plan(pts[0], pts[1]).length_m
-    assert flown - 1e-9 <= cost[0, 1] <= 1.06 * flown
+
+
+def test_cost_matrix_holds_the_length_of_every_flown_leg(room_planner: PathPlanner, room_grid: OccupancyGrid) -> None:
+    rng = np.random.default_rng(5)
+    pts = rng.uniform([0.5, 0.5, 0.5], [9.5, 5.5, 2.5], size=(60, 3))
+    pts = pts[room_grid.is_free(pts)][:24]
+    cost = room_planner.pairwise_lengths(pts)
+    blocked = 0
+    for i in range(len(pts)):
+        for j in range(i + 1, len(pts)):
+            leg = room_planner.plan(pts[i], pts[j])
+            back = room_planner.plan(pts[j], pts[i])
+            assert _polyline_free(room_grid, leg.points_m)
+            assert np.array_equal(back.points_m, leg.points_m[::-1])
+            assert cost[i, j] == cost[j, i] == leg.length_m == back.length_m
+            assert leg.length_m == pytest.approx(np.linalg.norm(np.diff(leg.points_m, axis=0), axis=1).sum())
+            blocked += len(leg.points_m) > 2
+    assert blocked > 20
 
 
 def test_cost_matrix_marks_blocked_points_unreachable(room_grid: OccupancyGrid) -> None:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from uav_sim_bridge.flight.occupancy_grid import OccupancyGrid
+from holefill.occupancy import OccupancyGrid
 from uav_sim_bridge.flight.path_planner import PathPlanner
 from uav_sim_bridge.flight.trajectory import FlightPlan, TrajectoryConfig, plan_flight
 

@@ -15,11 +15,11 @@ from typing import Any, Literal
 
 import numpy as np
 import numpy.typing as npt
+from holefill.occupancy import GridConfig, OccupancyGrid
 from holefill.params import load_config
 from holefill.progress import Progress
 
 from uav_sim_bridge.flight.errors import FlightError
-from uav_sim_bridge.flight.occupancy_grid import GridConfig, OccupancyGrid
 from uav_sim_bridge.flight.path_planner import PathPlanner, PlannerConfig
 from uav_sim_bridge.flight.trajectory import FlightPlan, TrajectoryConfig, plan_flight
 

@@ -2,26 +2,25 @@
 
 The roadmap keeps one node per coarse block of free cells (the cell farthest from any
 obstacle, so nodes sit in the middle of corridors and doors) and links nodes that see each
-other within a radius. A query connects its end points to the nodes they see, runs Dijkstra
-and shortens the node chain greedily by line of sight (any-angle, like theta*'s result). The
-same machinery gives the GTSP cost matrix: the straight-line length where a segment is free,
-the shortened roadmap length otherwise, so the tour is optimal for what is actually flown.
+other within a radius. A leg between two points is the straight segment where it is free;
+otherwise Dijkstra runs from the roadmap nodes the leg's canonical end (the lexicographically
+smaller point) sees, to those the other end sees, and the node chain is string-pulled greedily
+from that end (any-angle, like theta*'s result). The pull of a chain depends only on its
+prefix, so one search per viewpoint pulls along its shortest-path tree and prices every leg
+from it: the GTSP cost matrix holds exactly the length of the leg that is flown.
 """
 
 from __future__ import annotations
 
-import itertools
 from dataclasses import dataclass
 
 import numba
 import numpy as np
 import numpy.typing as npt
-from scipy import sparse
-from scipy.sparse import csgraph
+from holefill.occupancy import OccupancyGrid, segment_free
 from scipy.spatial import cKDTree
 
 from uav_sim_bridge.flight.errors import PlanningError
-from uav_sim_bridge.flight.occupancy_grid import OccupancyGrid, _segment_free
 
 __all__ = ["PathPlanner", "PlannedPath", "PlannerConfig", "pairwise_path_lengths"]
 
@@ -30,13 +29,9 @@ __all__ = ["PathPlanner", "PlannedPath", "PlannerConfig", "pairwise_path_lengths
 class PlannerConfig:
     """Roadmap density, how far nodes connect, and the cost of a pair that cannot be joined."""
 
-    roadmap_spacing_m: float = 0.8
-    connect_radius_m: float = 1.6
-    shorten_costs: bool = True
-    shorten_max_points: int = 1500
-    refine_passes: int = 2
+    roadmap_spacing_m: float = 1.0
+    connect_radius_m: float = 2.0
     unreachable_cost_m: float = 1.0e6
-    batch_size: int = 256
 
     def __post_init__(self) -> None:
         if not self.roadmap_spacing_m > 0.0:
@@ -48,12 +43,6 @@ class PlannerConfig:
             )
         if not self.unreachable_cost_m > 0.0:
             raise ValueError(f"unreachable_cost_m must be > 0, got {self.unreachable_cost_m}")
-        if self.shorten_max_points < 0:
-            raise ValueError(f"shorten_max_points must be >= 0, got {self.shorten_max_points}")
-        if self.refine_passes < 0:
-            raise ValueError(f"refine_passes must be >= 0, got {self.refine_passes}")
-        if self.batch_size < 1:
-            raise ValueError(f"batch_size must be >= 1, got {self.batch_size}")
 
 
 @dataclass(frozen=True)
@@ -65,75 +54,226 @@ class PlannedPath:
 
 
 @numba.njit(cache=True, nogil=True)
-def _chain(pred: np.ndarray, source: int, target: int) -> np.ndarray:
-    """Node chain source..target from one Dijkstra predecessor row (empty when unreachable)."""
-    count = 1
-    node = target
-    while node != source:
-        node = pred[node]
-        if node < 0:
-            return np.empty(0, dtype=np.int64)
-        count += 1
-    out = np.empty(count, dtype=np.int64)
-    node = target
-    for k in range(count - 1, -1, -1):
-        out[k] = node
-        if k > 0:
-            node = pred[node]
-    return out
+def _heap_push(keys: np.ndarray, vals: np.ndarray, size: int, key: float, val: int) -> int:
+    """Push onto a binary min-heap ordered by (key, val); returns the new size."""
+    pos = size
+    while pos > 0:
+        parent = (pos - 1) >> 1
+        if keys[parent] < key or (keys[parent] == key and vals[parent] <= val):
+            break
+        keys[pos] = keys[parent]
+        vals[pos] = vals[parent]
+        pos = parent
+    keys[pos] = key
+    vals[pos] = val
+    return size + 1
 
 
 @numba.njit(cache=True, nogil=True)
-def _pull(blocked: np.ndarray, origin: np.ndarray, inv_res: float, pts: np.ndarray) -> np.ndarray:
-    """Greedy string pulling: indices of the polyline points kept after line-of-sight shortcuts."""
-    n = pts.shape[0]
-    keep = np.empty(n, dtype=np.int64)
-    keep[0] = 0
-    count = 1
-    anchor = 0
-    k = 1
-    while k < n - 1:
-        if not _segment_free(blocked, origin, inv_res, pts[anchor], pts[k + 1]):
-            keep[count] = k
-            count += 1
-            anchor = k
-        k += 1
-    keep[count] = n - 1
-    return keep[: count + 1]
+def _heap_pop(keys: np.ndarray, vals: np.ndarray, size: int) -> int:
+    """Remove the heap's top (read it from keys[0], vals[0] first); returns the new size."""
+    size -= 1
+    key, val = keys[size], vals[size]
+    pos = 0
+    while True:
+        child = 2 * pos + 1
+        if child >= size:
+            break
+        if child + 1 < size and (keys[child + 1] < keys[child] or (keys[child + 1] == keys[child] and vals[child + 1] < vals[child])):
+            child += 1
+        if key < keys[child] or (key == keys[child] and val <= vals[child]):
+            break
+        keys[pos] = keys[child]
+        vals[pos] = vals[child]
+        pos = child
+    keys[pos] = key
+    vals[pos] = val
+    return size
 
 
 @numba.njit(cache=True, nogil=True)
-def _shortened_lengths(
+def _dist(a: np.ndarray, b: np.ndarray) -> float:
+    dx, dy, dz = a[0] - b[0], a[1] - b[1], a[2] - b[2]
+    return np.sqrt(dx * dx + dy * dy + dz * dz)
+
+
+@numba.njit(cache=True, nogil=True)
+def _search(
     blocked: np.ndarray,
     origin: np.ndarray,
     inv_res: float,
-    coords: np.ndarray,
-    pred: np.ndarray,
+    nodes: np.ndarray,
+    indptr: np.ndarray,
+    indices: np.ndarray,
+    weights: np.ndarray,
+    points: np.ndarray,
+    att_ptr: np.ndarray,
+    att_nodes: np.ndarray,
+    att_d: np.ndarray,
     source: int,
     targets: np.ndarray,
-) -> np.ndarray:
-    out = np.full(targets.shape[0], np.inf)
-    for t in range(targets.shape[0]):
-        chain = _chain(pred, source, targets[t])
-        if chain.shape[0] == 0:
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Pulled path length from ``points[source]`` to each ``points[targets]`` over the roadmap.
+
+    Dijkstra (ties broken by node index, so the tree depends on the source alone) stops once
+    every node a target attaches to is settled; the chains to the targets are then pulled
+    along the tree. Returns the lengths (inf: unreachable), each target's last anchor (a node,
+    or -1 for the source) and every node's anchor (-2: not on a chain): the kept points.
+    """
+    n = nodes.shape[0]
+    dist = np.full(n, np.inf)
+    pred = np.full(n, -2, dtype=np.int64)
+    settled = np.zeros(n, dtype=np.bool_)
+    need = np.zeros(n, dtype=np.bool_)
+    remaining = 0
+    for q in range(targets.shape[0]):
+        t = targets[q]
+        for e in range(att_ptr[t], att_ptr[t + 1]):
+            m = att_nodes[e]
+            if not need[m]:
+                need[m] = True
+                remaining += 1
+    keys = np.empty(indices.shape[0] + att_ptr[source + 1] - att_ptr[source] + 1)
+    vals = np.empty(keys.shape[0], dtype=np.int64)
+    size = 0
+    for e in range(att_ptr[source], att_ptr[source + 1]):
+        m = att_nodes[e]
+        dist[m] = att_d[e]
+        pred[m] = -1
+        size = _heap_push(keys, vals, size, att_d[e], m)
+    order = np.empty(n, dtype=np.int64)
+    count = 0
+    while size > 0 and remaining > 0:
+        d, v = keys[0], vals[0]
+        size = _heap_pop(keys, vals, size)
+        if settled[v] or d > dist[v]:
             continue
-        pts = coords[chain]
-        keep = _pull(blocked, origin, inv_res, pts)
-        total = 0.0
-        for k in range(keep.shape[0] - 1):
-            d = pts[keep[k + 1]] - pts[keep[k]]
-            total += np.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
-        out[t] = total
+        settled[v] = True
+        order[count] = v
+        count += 1
+        if need[v]:
+            remaining -= 1
+        for e in range(indptr[v], indptr[v + 1]):
+            u = indices[e]
+            nd = d + weights[e]
+            if nd < dist[u]:
+                dist[u] = nd
+                pred[u] = v
+                size = _heap_push(keys, vals, size, nd, u)
+    best_node = np.full(targets.shape[0], -1, dtype=np.int64)
+    on_chain = np.zeros(n, dtype=np.bool_)
+    for q in range(targets.shape[0]):
+        t = targets[q]
+        best = np.inf
+        for e in range(att_ptr[t], att_ptr[t + 1]):
+            m = att_nodes[e]
+            if settled[m] and dist[m] + att_d[e] < best:
+                best = dist[m] + att_d[e]
+                best_node[q] = m
+        v = best_node[q]
+        while v >= 0 and not on_chain[v]:
+            on_chain[v] = True
+            v = pred[v]
+    src = points[source]
+    anchor = np.full(n, -2, dtype=np.int64)
+    pulled = np.zeros(n)
+    for k in range(count):
+        v = order[k]
+        if not on_chain[v]:
+            continue
+        p = pred[v]
+        if p == -1:
+            anchor[v] = -1
+            pulled[v] = _dist(src, nodes[v])
+            continue
+        a = anchor[p]
+        a_pt = src if a == -1 else nodes[a]
+        if segment_free(blocked, origin, inv_res, a_pt, nodes[v]):
+            anchor[v] = a
+            pulled[v] = (0.0 if a == -1 else pulled[a]) + _dist(a_pt, nodes[v])
+        else:
+            anchor[v] = p
+            pulled[v] = pulled[p] + _dist(nodes[p], nodes[v])
+    lengths = np.full(targets.shape[0], np.inf)
+    last = np.full(targets.shape[0], -2, dtype=np.int64)
+    for q in range(targets.shape[0]):
+        m = best_node[q]
+        if m < 0:
+            continue
+        tgt = points[targets[q]]
+        a = anchor[m]
+        a_pt = src if a == -1 else nodes[a]
+        if segment_free(blocked, origin, inv_res, a_pt, tgt):
+            last[q] = a
+            lengths[q] = (0.0 if a == -1 else pulled[a]) + _dist(a_pt, tgt)
+        else:
+            last[q] = m
+            lengths[q] = pulled[m] + _dist(nodes[m], tgt)
+    return lengths, last, anchor
+
+
+@numba.njit(cache=True, nogil=True)
+def _blocked_lengths(
+    blocked: np.ndarray,
+    origin: np.ndarray,
+    inv_res: float,
+    nodes: np.ndarray,
+    indptr: np.ndarray,
+    indices: np.ndarray,
+    weights: np.ndarray,
+    points: np.ndarray,
+    att_ptr: np.ndarray,
+    att_nodes: np.ndarray,
+    att_d: np.ndarray,
+    sources: np.ndarray,
+    target_ptr: np.ndarray,
+    target_ids: np.ndarray,
+) -> np.ndarray:
+    """:func:`_search` from each source to its targets (CSR ``target_ptr``/``target_ids``), lengths flat."""
+    out = np.empty(target_ids.shape[0])
+    for s in range(sources.shape[0]):
+        lo, hi = target_ptr[s], target_ptr[s + 1]
+        lengths, _, _ = _search(
+            blocked, origin, inv_res, nodes, indptr, indices, weights,
+            points, att_ptr, att_nodes, att_d, sources[s], target_ids[lo:hi],
+        )
+        out[lo:hi] = lengths
     return out
 
 
-def _densify(points: npt.NDArray[np.float64], spacing_m: float) -> npt.NDArray[np.float64]:
-    """The polyline with extra points every ``spacing_m`` along each segment."""
-    out = [points[:1]]
-    for a, b in itertools.pairwise(points):
-        n = max(1, int(np.ceil(np.linalg.norm(b - a) / spacing_m)))
-        out.append(a + np.linspace(0.0, 1.0, n + 1)[1:, None] * (b - a))
-    return np.vstack(out)
+@numba.njit(cache=True, nogil=True)
+def _blocked_pairs(
+    blocked: np.ndarray, origin: np.ndarray, inv_res: float, points: np.ndarray, rank: np.ndarray, usable: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Usable pairs (i, j) with rank[i] < rank[j] whose straight segment is blocked, grouped by i."""
+    n = points.shape[0]
+    src = np.empty(0, dtype=np.int64)
+    dst = np.empty(0, dtype=np.int64)
+    count = 0
+    for i in range(n):
+        if not usable[i]:
+            continue
+        for j in range(n):
+            if rank[j] <= rank[i] or not usable[j]:
+                continue
+            if segment_free(blocked, origin, inv_res, points[i], points[j]):
+                continue
+            if count == src.shape[0]:
+                grow = max(1024, 2 * count)
+                src = np.concatenate((src, np.empty(grow, dtype=np.int64)))
+                dst = np.concatenate((dst, np.empty(grow, dtype=np.int64)))
+            src[count] = i
+            dst[count] = j
+            count += 1
+    return src[:count], dst[:count]
+
+
+def _lexicographic_rank(points_m: npt.NDArray[np.float64]) -> npt.NDArray[np.int64]:
+    """Rank of each point in (x, y, z) lexicographic order: the lower end of a leg is its canonical start."""
+    order = np.lexsort((points_m[:, 2], points_m[:, 1], points_m[:, 0]))
+    rank = np.empty(len(points_m), dtype=np.int64)
+    rank[order] = np.arange(len(points_m))
+    return rank
 
 
 class PathPlanner:
@@ -143,8 +283,8 @@ class PathPlanner:
         self.grid = grid
         self.config = config or PlannerConfig()
         self.nodes_m = self._sample_nodes()
-        self._tree = cKDTree(self.nodes_m) if len(self.nodes_m) else None
-        self._edges = self._node_edges()
+        self._tree = cKDTree(self.nodes_m)
+        self._indptr, self._indices, self._weights = self._node_edges()
 
     def _sample_nodes(self) -> npt.NDArray[np.float64]:
         free = np.argwhere(~self.grid.blocked)
@@ -162,111 +302,86 @@ class PathPlanner:
         return self.grid.center_of(free[order[first]])
 
     def _node_edges(self) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.int64], npt.NDArray[np.float64]]:
-        if self._tree is None:
-            empty = np.empty(0, dtype=np.int64)
-            return empty, empty, np.empty(0)
+        """Roadmap adjacency as CSR (both directions, neighbours in index order)."""
         pairs = self._tree.query_pairs(self.config.connect_radius_m, output_type="ndarray").astype(np.int64)
-        if len(pairs) == 0:
-            empty = np.empty(0, dtype=np.int64)
-            return empty, empty, np.empty(0)
-        a, b = self.nodes_m[pairs[:, 0]], self.nodes_m[pairs[:, 1]]
-        ok = self.grid.segments_free(a, b)
-        pairs = pairs[ok]
-        weight = np.linalg.norm(self.nodes_m[pairs[:, 0]] - self.nodes_m[pairs[:, 1]], axis=1)
-        return pairs[:, 0], pairs[:, 1], weight
+        pairs = pairs.reshape(-1, 2)
+        pairs = pairs[self.grid.segments_free(self.nodes_m[pairs[:, 0]], self.nodes_m[pairs[:, 1]])]
+        a = np.concatenate([pairs[:, 0], pairs[:, 1]])
+        b = np.concatenate([pairs[:, 1], pairs[:, 0]])
+        order = np.lexsort((b, a))
+        a, b = a[order], b[order]
+        indptr = np.zeros(len(self.nodes_m) + 1, dtype=np.int64)
+        np.cumsum(np.bincount(a, minlength=len(self.nodes_m)), out=indptr[1:])
+        weights = np.maximum(np.linalg.norm(self.nodes_m[a] - self.nodes_m[b], axis=1), 1e-9)
+        return indptr, b, weights
 
-    def _attach(self, points_m: npt.NDArray[np.float64]) -> tuple[sparse.csr_matrix, npt.NDArray[np.float64]]:
-        """Roadmap graph with the query points appended as extra nodes, linked to what they see."""
-        n_nodes = len(self.nodes_m)
-        rows, cols, weights = [self._edges[0]], [self._edges[1]], [self._edges[2]]
-        if self._tree is not None:
-            neighbours = self._tree.query_ball_point(points_m, self.config.connect_radius_m)
-            qi = np.repeat(np.arange(len(points_m)), [len(x) for x in neighbours])
-            ni = np.fromiter((j for x in neighbours for j in x), dtype=np.int64, count=len(qi))
-            if len(qi):
-                ok = self.grid.segments_free(points_m[qi], self.nodes_m[ni])
-                qi, ni = qi[ok], ni[ok]
-                rows.append(n_nodes + qi)
-                cols.append(ni)
-                weights.append(np.linalg.norm(points_m[qi] - self.nodes_m[ni], axis=1))
-        size = n_nodes + len(points_m)
-        r = np.concatenate(rows)
-        c = np.concatenate(cols)
-        w = np.maximum(np.concatenate(weights), 1e-9)
-        graph = sparse.coo_matrix((w, (r, c)), shape=(size, size)).tocsr()
-        return graph, np.vstack([self.nodes_m, points_m])
+    def _attachments(
+        self, points_m: npt.NDArray[np.float64]
+    ) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.int64], npt.NDArray[np.float64]]:
+        """Per point, the roadmap nodes it sees within the connect radius (CSR, node order) and their distances."""
+        neighbours = self._tree.query_ball_point(points_m, self.config.connect_radius_m)
+        qi = np.repeat(np.arange(len(points_m)), [len(x) for x in neighbours])
+        ni = np.fromiter((j for x in neighbours for j in x), dtype=np.int64, count=len(qi))
+        ok = self.grid.segments_free(points_m[qi], self.nodes_m[ni]) if len(qi) else np.zeros(0, dtype=bool)
+        qi, ni = qi[ok], ni[ok]
+        order = np.lexsort((ni, qi))
+        qi, ni = qi[order], ni[order]
+        ptr = np.zeros(len(points_m) + 1, dtype=np.int64)
+        np.cumsum(np.bincount(qi, minlength=len(points_m)), out=ptr[1:])
+        return ptr, ni, np.linalg.norm(points_m[qi] - self.nodes_m[ni], axis=1)
+
+    def _kernel_args(self) -> tuple[object, ...]:
+        g = self.grid
+        return (g.blocked, g.origin_m, g.inv_resolution, self.nodes_m, self._indptr, self._indices, self._weights)
 
     def plan(self, start_m: npt.ArrayLike, goal_m: npt.ArrayLike) -> PlannedPath:
-        """Shortest collision-free polyline from start to goal (both must lie in free cells)."""
+        """Collision-free polyline from start to goal (both must lie in free cells): the leg the cost matrix prices."""
         a = np.asarray(start_m, dtype=np.float64).reshape(3)
         b = np.asarray(goal_m, dtype=np.float64).reshape(3)
         for name, p in (("start", a), ("goal", b)):
             if not self.grid.is_free(p)[0]:
                 raise PlanningError(f"{name} {np.round(p, 3).tolist()} lies inside the clearance of an obstacle")
         if self.grid.segment_free(a, b):
-            return PlannedPath(np.vstack([a, b]), float(np.linalg.norm(b - a)))
+            return PlannedPath(np.vstack([a, b]), float(np.sqrt(((b - a) ** 2).sum())))
         ends = np.vstack([a, b])
-        graph, coords = self._attach(ends)
-        source = len(self.nodes_m)
-        _, pred = csgraph.dijkstra(graph, directed=False, indices=source, return_predecessors=True)
-        chain = _chain(pred.astype(np.int64), source, source + 1)
-        if len(chain) == 0:
+        source = int(_lexicographic_rank(ends)[1] == 0)
+        lengths, last, anchor = _search(
+            *self._kernel_args(), ends, *self._attachments(ends), source, np.array([1 - source], dtype=np.int64)
+        )
+        if not np.isfinite(lengths[0]):
             raise PlanningError(
                 f"no collision-free path from {np.round(a, 3).tolist()} to {np.round(b, 3).tolist()}"
             )
-        inv_res = 1.0 / self.grid.resolution_m
-        pts = coords[chain]
-        pts = pts[_pull(self.grid.blocked, self.grid.origin_m, inv_res, pts)]
-        # Pulling the densified result again lets corners slide along the obstacles' clearance.
-        for _ in range(self.config.refine_passes):
-            dense = _densify(pts, self.grid.resolution_m)
-            pts = dense[_pull(self.grid.blocked, self.grid.origin_m, inv_res, dense)]
-        return PlannedPath(pts, float(np.linalg.norm(np.diff(pts, axis=0), axis=1).sum()))
+        kept = [ends[1 - source]]
+        node = int(last[0])
+        while node >= 0:
+            kept.append(self.nodes_m[node])
+            node = int(anchor[node])
+        kept.append(ends[source])
+        pts = np.vstack(kept[::-1] if source == 0 else kept)
+        return PlannedPath(pts, float(lengths[0]))
 
     def pairwise_lengths(self, points_m: npt.ArrayLike) -> npt.NDArray[np.float64]:
-        """Collision-free path length between every pair of points (N x N, metres, symmetric).
+        """Length of the leg :meth:`plan` flies between every pair of points (N x N, metres, symmetric).
 
-        Straight-line length where the segment is free, the roadmap length otherwise (string
-        pulled when ``shorten_costs`` and at most ``shorten_max_points`` points: the pull costs
-        O(N^2) line-of-sight walks), ``unreachable_cost_m`` where no path exists or a point is
-        blocked.
+        Straight-line length where the segment is free, the pulled roadmap length otherwise
+        (one search per canonical start), ``unreachable_cost_m`` where no path exists or a
+        point is blocked.
         """
         pts = np.ascontiguousarray(np.asarray(points_m, dtype=np.float64).reshape(-1, 3))
         n = len(pts)
-        euclid = np.linalg.norm(pts[:, None, :] - pts[None, :, :], axis=2)
-        visible = self.grid.pairwise_free(pts)
-        cost = np.where(visible, euclid, np.inf)
+        cost = np.sqrt(((pts[:, None, :] - pts[None, :, :]) ** 2).sum(axis=2))
         free = self.grid.is_free(pts)
-        need = np.flatnonzero(free & ~visible.all(axis=1))
-        shorten = self.config.shorten_costs and n <= self.config.shorten_max_points
-        if len(need):
-            graph, coords = self._attach(pts)
-            n_nodes = len(self.nodes_m)
-            inv_res = 1.0 / self.grid.resolution_m
-            for lo in range(0, len(need), self.config.batch_size):
-                batch = need[lo : lo + self.config.batch_size]
-                dist, pred = csgraph.dijkstra(
-                    graph, directed=False, indices=n_nodes + batch, return_predecessors=True
-                )
-                for row, i in enumerate(batch):
-                    targets = np.flatnonzero(~visible[i] & free)
-                    targets = targets[targets > i] if shorten else targets
-                    if len(targets) == 0:
-                        continue
-                    if shorten:
-                        lengths = _shortened_lengths(
-                            self.grid.blocked,
-                            self.grid.origin_m,
-                            inv_res,
-                            coords,
-                            pred[row].astype(np.int64),
-                            int(n_nodes + i),
-                            (n_nodes + targets).astype(np.int64),
-                        )
-                    else:
-                        lengths = dist[row, n_nodes + targets]
-                    cost[i, targets] = np.minimum(cost[i, targets], lengths)
-                    cost[targets, i] = np.minimum(cost[targets, i], lengths)
+        g = self.grid
+        src, dst = _blocked_pairs(g.blocked, g.origin_m, g.inv_resolution, pts, _lexicographic_rank(pts), free)
+        if len(src):
+            sources, starts = np.unique(src, return_index=True)
+            target_ptr = np.append(starts, len(src)).astype(np.int64)
+            lengths = _blocked_lengths(*self._kernel_args(), pts, *self._attachments(pts), sources, target_ptr, dst)
+            cost[src, dst] = lengths
+            cost[dst, src] = lengths
+        cost[~free, :] = np.inf
+        cost[:, ~free] = np.inf
         cost[~np.isfinite(cost)] = self.config.unreachable_cost_m
         cost[np.arange(n), np.arange(n)] = 0.0
         return cost
@@ -275,5 +390,5 @@ class PathPlanner:
 def pairwise_path_lengths(
     grid: OccupancyGrid, points_m: npt.ArrayLike, config: PlannerConfig | None = None
 ) -> npt.NDArray[np.float64]:
-    """GTSP cost matrix (N x N, metres): collision-free path length between viewpoints."""
+    """GTSP cost matrix (N x N, metres): the flown collision-free leg length between viewpoints."""
     return PathPlanner(grid, config).pairwise_lengths(points_m)

@@ -21,9 +21,9 @@ import numpy.typing as npt
 import toppra
 import toppra.algorithm
 import toppra.constraint
+from holefill.occupancy import OccupancyGrid
 
 from uav_sim_bridge.flight.errors import PlanningError
-from uav_sim_bridge.flight.occupancy_grid import OccupancyGrid
 from uav_sim_bridge.flight.path_planner import PathPlanner, PlannedPath
 
 __all__ = ["FlightPlan", "Trajectory", "TrajectoryConfig", "plan_flight", "time_parametrize"]

@@ -11,6 +11,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 from holefill.node import guarded_callback, run_node
+from holefill.occupancy import GridConfig, OccupancyGrid
 from holefill.params import declare_config
 from holefill.pointcloud2 import pointcloud2_to_arrays
 from holefill.qos import LATCHED_QOS
@@ -20,7 +21,6 @@ from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Float64MultiArray
 
 from uav_sim_bridge.flight.messages import matrix_to_multiarray, path_to_poses, trajectory_to_path
-from uav_sim_bridge.flight.occupancy_grid import GridConfig, OccupancyGrid
 from uav_sim_bridge.flight.path_planner import PathPlanner, PlannerConfig
 from uav_sim_bridge.flight.trajectory import TrajectoryConfig, plan_flight
 

@@ -1,8 +1,11 @@
-"""3D occupancy grid of a building scan, inflated by a clearance radius, with line-of-sight tests.
+"""Voxel occupancy of a scan with one clearance model, shared by viewpoint planning and flight.
 
-A cell is *blocked* when a scan point lies within ``clearance_m`` of its centre (Euclidean
-distance transform of the raw occupancy), or when it lies outside the grid: the flight volume
-is the scan's bounding box plus a margin, so a path can never leave the building's extent.
+Clearance is the distance from the vehicle centre to the nearest cloud point, in metres. A
+cell of :class:`OccupancyGrid` is *free* only when every point inside it keeps at least
+``clearance_m`` from every cloud point (the distance from its centre to the nearest point is
+at least ``clearance_m`` plus half the cell diagonal, computed exactly near obstacles), so a
+segment that crosses only free cells (exact voxel traversal) is collision-free along its
+whole length. Cells outside the grid (the scan's bounding box plus a margin) are blocked.
 """
 
 from __future__ import annotations
@@ -13,15 +16,20 @@ import numba
 import numpy as np
 import numpy.typing as npt
 from scipy import ndimage
+from scipy.spatial import cKDTree
 
-from uav_sim_bridge.flight.errors import PlanningError
+from holefill.errors import HolefillError
 
-__all__ = ["GridConfig", "OccupancyGrid"]
+__all__ = ["GridConfig", "OccupancyError", "OccupancyGrid", "segment_free"]
+
+
+class OccupancyError(HolefillError):
+    """An occupancy grid cannot be built or queried (empty cloud, too many cells, bad shapes)."""
 
 
 @dataclass(frozen=True)
 class GridConfig:
-    """How the grid is built: cell size, the drone's clearance and the padding around the scan."""
+    """Cell size, the vehicle's clearance (centre to nearest cloud point) and the padding around the scan."""
 
     resolution_m: float = 0.2
     clearance_m: float = 0.5
@@ -54,8 +62,12 @@ def _axis_setup(a: float, b: float, cell: int) -> tuple[int, float, float]:
 
 
 @numba.njit(cache=True, nogil=True)
-def _segment_free(blocked: np.ndarray, origin: np.ndarray, inv_res: float, a: np.ndarray, b: np.ndarray) -> bool:
-    """Whether every cell the segment a-b crosses is free (Amanatides-Woo voxel traversal)."""
+def segment_free(blocked: np.ndarray, origin: np.ndarray, inv_res: float, a: np.ndarray, b: np.ndarray) -> bool:
+    """Whether every cell the segment a-b crosses is free (Amanatides-Woo traversal of a 3-D bool grid).
+
+    Both end cells must lie inside the grid; the cells between them then do too (the grid
+    is convex and each axis index moves monotonically), so the walk needs no bounds checks.
+    """
     nx, ny, nz = blocked.shape
     ax = (a[0] - origin[0]) * inv_res
     ay = (a[1] - origin[1]) * inv_res
@@ -69,33 +81,41 @@ def _segment_free(blocked: np.ndarray, origin: np.ndarray, inv_res: float, a: np
         return False
     if ie < 0 or je < 0 or ke < 0 or ie >= nx or je >= ny or ke >= nz:
         return False
-    if blocked[i, j, k]:
+    flat = blocked.ravel()
+    sxy = ny * nz
+    cell = i * sxy + j * nz + k
+    if flat[cell] or flat[ie * sxy + je * nz + ke]:
         return False
     sx, tx, dtx = _axis_setup(ax, bx, i)
     sy, ty, dty = _axis_setup(ay, by, j)
     sz, tz, dtz = _axis_setup(az, bz, k)
-    for _ in range(abs(ie - i) + abs(je - j) + abs(ke - k)):
-        if tx <= ty and tx <= tz:
-            i += sx
+    stride_x, stride_y = sx * sxy, sy * nz
+    left_x, left_y, left_z = abs(ie - i), abs(je - j), abs(ke - k)
+    for _ in range(left_x + left_y + left_z):
+        # An axis whose index already reached the end cell never steps again (guards against
+        # round-off in the crossing parameters at the segment's far end).
+        if left_x > 0 and (tx <= ty or left_y == 0) and (tx <= tz or left_z == 0):
+            cell += stride_x
             tx += dtx
-        elif ty <= tz:
-            j += sy
+            left_x -= 1
+        elif left_y > 0 and (ty <= tz or left_z == 0):
+            cell += stride_y
             ty += dty
+            left_y -= 1
         else:
-            k += sz
+            cell += sz
             tz += dtz
-        if i < 0 or j < 0 or k < 0 or i >= nx or j >= ny or k >= nz:
+            left_z -= 1
+        if flat[cell]:
             return False
-        if blocked[i, j, k]:
-            return False
-    return not blocked[ie, je, ke]
+    return True
 
 
 @numba.njit(cache=True, nogil=True)
 def _segments_free(blocked: np.ndarray, origin: np.ndarray, inv_res: float, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     out = np.empty(a.shape[0], dtype=np.bool_)
     for k in range(a.shape[0]):
-        out[k] = _segment_free(blocked, origin, inv_res, a[k], b[k])
+        out[k] = segment_free(blocked, origin, inv_res, a[k], b[k])
     return out
 
 
@@ -106,55 +126,71 @@ def _pairwise_free(blocked: np.ndarray, origin: np.ndarray, inv_res: float, p: n
     for i in range(n):
         out[i, i] = True
         for j in range(i + 1, n):
-            free = _segment_free(blocked, origin, inv_res, p[i], p[j])
+            free = segment_free(blocked, origin, inv_res, p[i], p[j])
             out[i, j] = free
             out[j, i] = free
     return out
 
 
+def _occupied_cells(pts: npt.NDArray[np.float64], cfg: GridConfig) -> tuple[npt.NDArray[np.bool_], npt.NDArray[np.float64]]:
+    """Cells holding at least ``min_points_per_cell`` points, over the padded bounding box, and its origin."""
+    lo = pts.min(axis=0) - cfg.margin_m
+    hi = pts.max(axis=0) + cfg.margin_m
+    shape = np.maximum(np.ceil((hi - lo) / cfg.resolution_m).astype(np.int64), 1)
+    if int(np.prod(shape)) > cfg.max_cells:
+        raise OccupancyError(f"grid of {tuple(shape)} cells exceeds max_cells={cfg.max_cells}; raise resolution_m")
+    idx = np.minimum(np.floor((pts - lo) / cfg.resolution_m).astype(np.int64), shape - 1)
+    counts = np.bincount(np.ravel_multi_index(idx.T, tuple(shape)), minlength=int(np.prod(shape)))
+    return (counts >= cfg.min_points_per_cell).reshape(tuple(shape)), lo
+
+
 class OccupancyGrid:
-    """Blocked/free voxels over the flight volume (map ENU, metres), built once per cloud."""
+    """Blocked/free cells over the flight volume (map ENU, metres), built once per cloud.
+
+    ``distance_m`` (when built from points) is the distance from each cell centre to the
+    nearest occupied cell centre: a clearance score, not the clearance itself.
+    """
 
     def __init__(
         self,
         blocked: npt.NDArray[np.bool_],
         origin_m: npt.ArrayLike,
         resolution_m: float,
-        clearance_cells_m: npt.NDArray[np.float32] | None = None,
+        distance_m: npt.NDArray[np.float32] | None = None,
     ) -> None:
         self.blocked = np.ascontiguousarray(blocked, dtype=np.bool_)
         if self.blocked.ndim != 3:
-            raise PlanningError(f"occupancy needs a 3-D array, got shape {self.blocked.shape}")
+            raise OccupancyError(f"occupancy needs a 3-D array, got shape {self.blocked.shape}")
         self.origin_m = np.asarray(origin_m, dtype=np.float64).reshape(3)
         self.resolution_m = float(resolution_m)
-        self._inv_res = 1.0 / self.resolution_m
-        self.distance_m = clearance_cells_m
+        self.inv_resolution = 1.0 / self.resolution_m
+        self.distance_m = distance_m
 
     @classmethod
     def from_points(cls, points_m: npt.ArrayLike, config: GridConfig | None = None) -> OccupancyGrid:
-        """Voxelise a cloud (N x 3, map) and block every cell within the clearance of a point."""
+        """Voxelise a cloud (N x 3, map) and free the cells whose every point keeps ``clearance_m``.
+
+        The centre-to-nearest-occupied-centre distance ``e`` bounds the exact centre clearance
+        within half a diagonal ``h`` either way: ``e >= clearance + 2h`` is free, ``e < clearance``
+        blocked, and the band between is decided by the exact nearest cloud point.
+        """
         cfg = config or GridConfig()
         pts = np.asarray(points_m, dtype=np.float64).reshape(-1, 3)
         pts = pts[np.all(np.isfinite(pts), axis=1)]
         if len(pts) == 0:
-            raise PlanningError("cannot build an occupancy grid from an empty cloud")
-        lo = pts.min(axis=0) - cfg.margin_m
-        hi = pts.max(axis=0) + cfg.margin_m
-        shape = np.maximum(np.ceil((hi - lo) / cfg.resolution_m).astype(np.int64), 1)
-        if int(np.prod(shape)) > cfg.max_cells:
-            raise PlanningError(
-                f"grid of {tuple(shape)} cells exceeds max_cells={cfg.max_cells}; raise resolution_m"
-            )
-        idx = np.floor((pts - lo) / cfg.resolution_m).astype(np.int64)
-        idx = np.minimum(idx, shape - 1)
-        flat = np.ravel_multi_index(idx.T, tuple(shape))
-        counts = np.bincount(flat, minlength=int(np.prod(shape)))
-        occupied = (counts >= cfg.min_points_per_cell).reshape(tuple(shape))
-        distance_m = ndimage.distance_transform_edt(~occupied, sampling=cfg.resolution_m).astype(np.float32)
-        # A cell centre within clearance of an occupied cell's centre, padded by half a cell so
-        # the points anywhere inside that occupied cell are covered.
-        blocked = distance_m <= cfg.clearance_m + 0.5 * cfg.resolution_m * np.sqrt(3.0)
-        return cls(blocked, lo, cfg.resolution_m, distance_m)
+            raise OccupancyError("cannot build an occupancy grid from an empty cloud")
+        occupied, lo = _occupied_cells(pts, cfg)
+        distance = ndimage.distance_transform_edt(~occupied, sampling=cfg.resolution_m).astype(np.float32)
+        half_diagonal = 0.5 * cfg.resolution_m * np.sqrt(3.0)
+        need = cfg.clearance_m + half_diagonal
+        blocked = distance < cfg.clearance_m + 2.0 * half_diagonal
+        band = np.argwhere(blocked & (distance >= cfg.clearance_m))
+        if len(band):
+            centres = lo + (band + 0.5) * cfg.resolution_m
+            exact, _ = cKDTree(pts, balanced_tree=False, compact_nodes=False).query(centres, k=1, distance_upper_bound=need + 1e-6)
+            clear = band[exact >= need]
+            blocked[clear[:, 0], clear[:, 1], clear[:, 2]] = False
+        return cls(blocked, lo, cfg.resolution_m, distance)
 
     @property
     def shape(self) -> tuple[int, int, int]:
@@ -170,7 +206,7 @@ class OccupancyGrid:
     def index_of(self, points_m: npt.ArrayLike) -> npt.NDArray[np.int64]:
         """Integer cell index of each point (N x 3); may lie outside the grid."""
         pts = np.asarray(points_m, dtype=np.float64).reshape(-1, 3)
-        return np.floor((pts - self.origin_m) * self._inv_res).astype(np.int64)
+        return np.floor((pts - self.origin_m) * self.inv_resolution).astype(np.int64)
 
     def center_of(self, index: npt.ArrayLike) -> npt.NDArray[np.float64]:
         """Centre (map, metres) of each cell index (N x 3)."""
@@ -194,8 +230,8 @@ class OccupancyGrid:
         a = np.ascontiguousarray(np.asarray(starts_m, dtype=np.float64).reshape(-1, 3))
         b = np.ascontiguousarray(np.asarray(ends_m, dtype=np.float64).reshape(-1, 3))
         if a.shape != b.shape:
-            raise PlanningError(f"{len(a)} segment starts for {len(b)} ends")
-        return _segments_free(self.blocked, self.origin_m, self._inv_res, a, b)
+            raise OccupancyError(f"{len(a)} segment starts for {len(b)} ends")
+        return _segments_free(self.blocked, self.origin_m, self.inv_resolution, a, b)
 
     def segment_free(self, start_m: npt.ArrayLike, end_m: npt.ArrayLike) -> bool:
         """Line of sight between two points."""
@@ -204,22 +240,22 @@ class OccupancyGrid:
     def pairwise_free(self, points_m: npt.ArrayLike) -> npt.NDArray[np.bool_]:
         """Line of sight between every pair of points (N x N, symmetric)."""
         p = np.ascontiguousarray(np.asarray(points_m, dtype=np.float64).reshape(-1, 3))
-        return _pairwise_free(self.blocked, self.origin_m, self._inv_res, p)
+        return _pairwise_free(self.blocked, self.origin_m, self.inv_resolution, p)
 
     def nearest_free(self, point_m: npt.ArrayLike, max_distance_m: float = 2.0) -> npt.NDArray[np.float64]:
         """Centre of the free cell nearest to a point, searched within ``max_distance_m``."""
         p = np.asarray(point_m, dtype=np.float64).reshape(3)
         if self.is_free(p)[0]:
             return p.copy()
-        r = int(np.ceil(max_distance_m * self._inv_res))
+        r = int(np.ceil(max_distance_m * self.inv_resolution))
         c = self.index_of(p)[0]
         lo = np.maximum(c - r, 0)
         hi = np.minimum(c + r + 1, np.asarray(self.shape))
         if np.any(hi <= lo):
-            raise PlanningError(f"point {p.tolist()} lies outside the flight volume")
+            raise OccupancyError(f"point {p.tolist()} lies outside the flight volume")
         sub = self.blocked[lo[0] : hi[0], lo[1] : hi[1], lo[2] : hi[2]]
         free = np.argwhere(~sub) + lo
         if len(free) == 0:
-            raise PlanningError(f"no free cell within {max_distance_m} m of {p.tolist()}")
+            raise OccupancyError(f"no free cell within {max_distance_m} m of {p.tolist()}")
         centres = self.center_of(free)
         return centres[int(np.argmin(np.linalg.norm(centres - p, axis=1)))]

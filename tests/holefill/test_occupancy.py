@@ -1,11 +1,56 @@
-"""Occupancy grid: inflation by clearance, bounds, line of sight."""
+"""Occupancy grid: the clearance model, bounds, line of sight."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
-from uav_sim_bridge.flight.errors import PlanningError
-from uav_sim_bridge.flight.occupancy_grid import GridConfig, OccupancyGrid
+from holefill.occupancy import GridConfig, OccupancyError, OccupancyGrid
+from scipy.spatial import cKDTree
+
+
+def _plane(corner: tuple[float, float, float], u: tuple[float, float, float], v: tuple[float, float, float]) -> np.ndarray:
+    """Points every 0.1 m on the parallelogram corner + s u + t v, s, t in [0, 1]."""
+    nu = round(np.linalg.norm(u) / 0.1) + 1
+    nv = round(np.linalg.norm(v) / 0.1) + 1
+    s, t = np.meshgrid(np.linspace(0, 1, nu), np.linspace(0, 1, nv), indexing="ij")
+    return np.asarray(corner) + s.reshape(-1, 1) * np.asarray(u) + t.reshape(-1, 1) * np.asarray(v)
+
+
+@pytest.fixture(scope="module")
+def room_cloud() -> np.ndarray:
+    """A 10 x 6 x 3 m box room split at x = 5 m by a wall with a door for y in (3.6, 5.4)."""
+    faces = [
+        _plane((0, 0, 0), (10, 0, 0), (0, 6, 0)), _plane((0, 0, 3), (10, 0, 0), (0, 6, 0)),
+        _plane((0, 0, 0), (0, 6, 0), (0, 0, 3)), _plane((10, 0, 0), (0, 6, 0), (0, 0, 3)),
+        _plane((0, 0, 0), (10, 0, 0), (0, 0, 3)), _plane((0, 6, 0), (10, 0, 0), (0, 0, 3)),
+    ]
+    wall = _plane((5, 0, 0), (0, 6, 0), (0, 0, 3))
+    faces.append(wall[(wall[:, 1] <= 3.6 + 1e-9) | (wall[:, 1] >= 5.4 - 1e-9)])
+    return np.vstack(faces)
+
+
+@pytest.fixture(scope="module")
+def room_grid(room_cloud: np.ndarray) -> OccupancyGrid:
+    """The room at 0.2 m with 0.4 m clearance."""
+    return OccupancyGrid.from_points(room_cloud, GridConfig(resolution_m=0.2, clearance_m=0.4))
+
+
+def test_every_point_of_a_free_cell_keeps_the_clearance(room_cloud: np.ndarray, room_grid: OccupancyGrid) -> None:
+    rng = np.random.default_rng(3)
+    free = np.argwhere(~room_grid.blocked)
+    cells = free[rng.integers(0, len(free), 4000)]
+    corners = room_grid.origin_m + (cells + rng.integers(0, 2, (len(cells), 3))) * room_grid.resolution_m
+    inner = room_grid.origin_m + (cells + rng.random((len(cells), 3))) * room_grid.resolution_m
+    distance, _ = cKDTree(room_cloud).query(np.vstack([corners, inner]))
+    assert distance.min() >= 0.4 - 1e-9
+
+
+def test_free_cells_reach_to_the_clearance_plus_a_cell_diagonal(room_cloud: np.ndarray, room_grid: OccupancyGrid) -> None:
+    centres = room_grid.center_of(np.argwhere(room_grid.blocked))
+    inside = np.all((centres > 0.0) & (centres < [10.0, 6.0, 3.0]), axis=1)
+    distance, _ = cKDTree(room_cloud).query(centres[inside])
+    # A blocked cell's centre lies within clearance + half a diagonal of a point.
+    assert distance.max() < 0.4 + 0.5 * 0.2 * np.sqrt(3.0) + 1e-9
 
 
 def test_cells_near_points_are_blocked_and_far_cells_free(room_grid: OccupancyGrid) -> None:
@@ -46,7 +91,7 @@ def test_nearest_free_moves_a_blocked_point_out_of_the_clearance(room_grid: Occu
 
 
 def test_empty_cloud_is_refused() -> None:
-    with pytest.raises(PlanningError):
+    with pytest.raises(OccupancyError, match="empty cloud"):
         OccupancyGrid.from_points(np.empty((0, 3)))
 
 
