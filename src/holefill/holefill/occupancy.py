@@ -167,12 +167,15 @@ class OccupancyGrid:
         self.distance_m = distance_m
 
     @classmethod
-    def from_points(cls, points_m: npt.ArrayLike, config: GridConfig | None = None) -> OccupancyGrid:
+    def from_points(
+        cls, points_m: npt.ArrayLike, config: GridConfig | None = None, tree: cKDTree | None = None
+    ) -> OccupancyGrid:
         """Voxelise a cloud (N x 3, map) and free the cells whose every point keeps ``clearance_m``.
 
         The centre-to-nearest-occupied-centre distance ``e`` bounds the exact centre clearance
         within half a diagonal ``h`` either way: ``e >= clearance + 2h`` is free, ``e < clearance``
-        blocked, and the band between is decided by the exact nearest cloud point.
+        blocked, and the band between is decided by the exact nearest cloud point (``tree``: a
+        KD-tree of the same finite points, to reuse one already built).
         """
         cfg = config or GridConfig()
         pts = np.asarray(points_m, dtype=np.float64).reshape(-1, 3)
@@ -187,7 +190,8 @@ class OccupancyGrid:
         band = np.argwhere(blocked & (distance >= cfg.clearance_m))
         if len(band):
             centres = lo + (band + 0.5) * cfg.resolution_m
-            exact, _ = cKDTree(pts, balanced_tree=False, compact_nodes=False).query(centres, k=1, distance_upper_bound=need + 1e-6)
+            search = tree if tree is not None else cKDTree(pts, balanced_tree=False, compact_nodes=False)
+            exact, _ = search.query(centres, k=1, distance_upper_bound=need + 1e-6)
             clear = band[exact >= need]
             blocked[clear[:, 0], clear[:, 1], clear[:, 2]] = False
         return cls(blocked, lo, cfg.resolution_m, distance)
