@@ -47,3 +47,9 @@ def test_unknown_override_key_is_rejected() -> None:
 def test_unknown_coherence_rule_is_rejected() -> None:
     with pytest.raises(ConfigError, match="coherence_rule"):
         DetectorConfig(coherence_rule="most")
+
+
+@pytest.mark.parametrize(("field", "value"), [("bridge_spacing_factor", -1.0), ("outer_boundary_cosine", 1.5)])
+def test_out_of_range_loop_parameters_are_rejected(field: str, value: float) -> None:
+    with pytest.raises(ConfigError, match=field):
+        DetectorConfig(**{field: value})

@@ -36,6 +36,12 @@ def test_outer_border_is_a_loop_when_not_excluded(make_annulus) -> None:
     assert np.all(np.abs(outer.boundary_m[:, :2] - 0.5).max(axis=1) > 0.46)
 
 
+def test_outer_border_is_strongly_outward(make_annulus) -> None:
+    result = detect_holes(make_annulus(), DetectorConfig(outer_boundary_cosine=-0.8))
+    assert len(result.holes) == 1
+    assert result.params["outer_boundaries_dropped"] == 1
+
+
 def test_plate_without_holes_gives_none(plate) -> None:
     assert detect_holes(plate).holes == ()
 

@@ -8,7 +8,7 @@ from collections import deque
 import numpy as np
 import pytest
 from hole_detector.neighbourhood import Neighbourhood
-from hole_detector.spanning_graph import edge_weights, min_loop_edges, minimum_spanning_graph
+from hole_detector.spanning_graph import candidate_edges, edge_weights, min_loop_edges, minimum_spanning_graph
 
 
 def test_edge_weight_is_probability_plus_density_term() -> None:
@@ -100,3 +100,34 @@ def test_heavy_edges_are_left_out() -> None:
         points, nbr, np.ones(3, bool), np.array([1.0, 1.0, 0.0]), np.ones(3), max_edge_weight=1.5, min_hole_radius_m=1.0
     )
     assert graph.tree_edges.tolist() == [[0, 1]]
+
+
+def broken_ring(n: int = 60, radius_m: float = 1.0, missing: int = 3) -> tuple[np.ndarray, Neighbourhood]:
+    """Points on a circle with ``missing`` consecutive points left out, each linked to its ring neighbours."""
+    angle = 2 * np.pi * np.arange(n - missing) / n
+    points = np.column_stack([radius_m * np.cos(angle), radius_m * np.sin(angle), np.zeros(angle.size)])
+    pairs = np.array([(i, i + 1) for i in range(angle.size - 1)])
+    return points, graph_from_edges(angle.size, pairs)
+
+
+def test_bridge_edges_are_the_close_boundary_pairs_added_once() -> None:
+    points, nbr = broken_ring()
+    mask = np.ones(len(points), bool)
+    mask[10] = False
+    step = 2 * np.pi / 60
+    edges = candidate_edges(nbr, mask, points, bridge_radius_m=2.5 * step)
+    d = np.linalg.norm(points[:, None] - points[None], axis=2)
+    expected = {(i, j) for i in range(len(points)) for j in range(i + 1, len(points)) if mask[i] and mask[j] and d[i, j] < 2.5 * step}
+    assert {tuple(e) for e in edges.tolist()} == expected
+    assert len(edges) == len(expected)
+
+
+def test_bridge_radius_closes_a_ring_broken_by_missed_points() -> None:
+    points, nbr = broken_ring(missing=3)
+    mask = np.ones(len(points), bool)
+    prob = np.ones(len(points))
+    r = np.full(len(points), 2 * np.pi / 60)
+    common = {"max_edge_weight": 10.0, "min_hole_radius_m": 0.5, "max_loops_per_component": 1}
+    assert minimum_spanning_graph(points, nbr, mask, prob, r, **common).loop_edges.shape[0] == 0
+    bridged = minimum_spanning_graph(points, nbr, mask, prob, r, bridge_radius_m=5 * 2 * np.pi / 60, **common)
+    assert bridged.loop_lengths.tolist() == [len(points)]

@@ -145,12 +145,13 @@ def detect_holes(
             min_hole_radius_m=scale.min_hole_radius_m,
             max_loops_per_component=cfg.max_loops_per_component,
             loop_overlap_fraction=cfg.loop_overlap_fraction,
+            bridge_radius_m=cfg.bridge_spacing_factor * scale.spacing_m,
         )
     with stage("loops"):
         loops = extract_loops(graph)
         outward = 0
         if cfg.exclude_outer_boundaries:
-            kept = [loop for loop in loops if _encloses_empty_side(xyz, geometry, loop)]
+            kept = [loop for loop in loops if _empty_side_cosine(xyz, geometry, loop) >= cfg.outer_boundary_cosine]
             outward = len(loops) - len(kept)
             loops = kept
         holes = tuple(_hole(i, unique_input[loop], cloud[unique_input[loop]]) for i, loop in enumerate(loops))
@@ -163,6 +164,7 @@ def detect_holes(
         epsilon_derived=scale.epsilon_derived,
         min_hole_radius_m=scale.min_hole_radius_m,
         min_hole_radius_derived=scale.min_hole_radius_derived,
+        bridge_radius_m=cfg.bridge_spacing_factor * scale.spacing_m,
         mean_edge_length_m=graph.mean_edge_length_m,
         min_loop_edges=graph.min_loop_edges,
         coherence_iterations=coherence.iterations,
@@ -236,8 +238,9 @@ def _resolve_scale(cfg: DetectorConfig, spacing_m: float, epsilon_m: float) -> R
     )
 
 
-def _encloses_empty_side(xyz: np.ndarray, geometry: LocalGeometry, loop: np.ndarray) -> bool:
-    """True when the loop's empty side (away from the half-disc mean) faces its centroid: a hole."""
+def _empty_side_cosine(xyz: np.ndarray, geometry: LocalGeometry, loop: np.ndarray) -> float:
+    """Mean cosine between the loop points' empty side (away from the half-disc mean) and their
+    direction to the loop's centroid: near 1 around a hole, near -1 along an outer border."""
     pts = xyz[loop]
     inward = pts.mean(axis=0) - pts
     normal = geometry.normals[loop]
@@ -246,8 +249,8 @@ def _encloses_empty_side(xyz: np.ndarray, geometry: LocalGeometry, loop: np.ndar
     norm = np.linalg.norm(inward, axis=1) * np.linalg.norm(empty, axis=1)
     ok = norm > 0.0
     if not ok.any():
-        return True
-    return float(((inward * empty).sum(axis=1)[ok] / norm[ok]).mean()) > 0.0
+        return 1.0
+    return float(((inward * empty).sum(axis=1)[ok] / norm[ok]).mean())
 
 
 def _hole(hole_id: int, indices: np.ndarray, boundary_m: np.ndarray) -> Hole:

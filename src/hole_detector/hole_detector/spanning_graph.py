@@ -7,7 +7,9 @@ loop; merging keeps the longer loop. The surviving loop of a final component is 
 longest admissible loop (earliest edge on ties), which is what :func:`minimum_spanning_graph`
 computes: forest first, then every loop length from depths and lowest common ancestors.
 Beyond the paper, further loops of a component can be kept, longest first, while they share
-little with the loops already kept (several holes whose boundary bands touch).
+little with the loops already kept (several holes whose boundary bands touch), and boundary
+points closer than a bridge radius are joined by an edge too, so that a boundary band broken by
+a short run of missed points (where a hole meets a crease) still closes its loop.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ from dataclasses import dataclass
 
 import numba as nb
 import numpy as np
+from scipy.spatial import cKDTree
 
 from hole_detector.neighbourhood import Neighbourhood
 
@@ -63,9 +66,24 @@ def edge_weights(
     return (2.0 - probability[i] - probability[j]) + density
 
 
-def candidate_edges(nbr: Neighbourhood, boundary_mask: np.ndarray) -> np.ndarray:
-    """Edges (i, j), i < j, of the neighbourhood graph with both ends boundary points, (m, 2)."""
-    return _candidate_edges(nbr.indptr, nbr.indices, np.asarray(boundary_mask, dtype=np.bool_))
+def candidate_edges(
+    nbr: Neighbourhood, boundary_mask: np.ndarray, points_m: np.ndarray | None = None, bridge_radius_m: float = 0.0
+) -> np.ndarray:
+    """Edges (i, j), i < j, with both ends boundary points, (m, 2), sorted, each once.
+
+    The neighbourhood graph's edges (sec. 3.3.2), united with every pair of boundary points of
+    ``points_m`` closer than ``bridge_radius_m`` (0: none, the paper's graph).
+    """
+    mask = np.asarray(boundary_mask, dtype=np.bool_)
+    edges = _candidate_edges(nbr.indptr, nbr.indices, mask)
+    if bridge_radius_m <= 0.0 or points_m is None:
+        return edges
+    nodes = np.flatnonzero(mask)
+    pairs = cKDTree(points_m[nodes]).query_pairs(bridge_radius_m, output_type="ndarray")
+    both = np.vstack([edges, nodes[pairs]]) if pairs.size else edges
+    n = np.int64(points_m.shape[0])
+    keys = np.unique(both[:, 0] * n + both[:, 1])
+    return np.column_stack([keys // n, keys % n])
 
 
 def min_loop_edges(min_hole_radius_m: float, mean_edge_length_m: float) -> int:
@@ -86,14 +104,16 @@ def minimum_spanning_graph(
     min_hole_radius_m: float,
     max_loops_per_component: int = 1,
     loop_overlap_fraction: float = 0.2,
+    bridge_radius_m: float = 0.0,
 ) -> SpanningGraph:
     """Modified Kruskal over the boundary points' neighbourhood edges (sec. 3.3.2).
 
     ``max_loops_per_component=1`` is the paper's MSG; 0 keeps every admissible loop that shares
-    at most ``loop_overlap_fraction`` of its points with longer kept loops.
+    at most ``loop_overlap_fraction`` of its points with longer kept loops. ``bridge_radius_m``
+    adds edges between boundary points closer than it (see :func:`candidate_edges`).
     """
     nodes = np.flatnonzero(boundary_mask).astype(np.int64)
-    edges = candidate_edges(nbr, boundary_mask)
+    edges = candidate_edges(nbr, boundary_mask, points_m, bridge_radius_m)
     weights = edge_weights(points_m, probability, mean_distance_m, edges)
     keep = weights <= max_edge_weight
     edges = edges[keep]
