@@ -100,14 +100,17 @@ def test_config_rejects_a_non_positive_resolution() -> None:
         GridConfig(resolution_m=0.0)
 
 
-def test_voxel_traversal_agrees_with_dense_sampling() -> None:
+@pytest.mark.parametrize(("cells", "density"), [(20, 0.04), (60, 0.0002)])
+def test_voxel_traversal_agrees_with_dense_sampling(cells: int, density: float) -> None:
+    # Sparse obstacles make the walk jump through open cubes; dense ones keep it stepping.
     rng = np.random.default_rng(7)
-    blocked = rng.random((20, 20, 20)) < 0.04
+    blocked = rng.random((cells, cells, cells)) < density
     grid = OccupancyGrid(blocked, [0.0, 0.0, 0.0], 0.1)
-    a = rng.uniform(0.0, 2.0, size=(400, 3))
-    b = rng.uniform(0.0, 2.0, size=(400, 3))
+    size = 0.1 * cells
+    a = rng.uniform(0.0, size, size=(400, 3))
+    b = rng.uniform(0.0, size, size=(400, 3))
     fast = grid.segments_free(a, b)
-    t = np.linspace(0.0, 1.0, 2000)[None, :, None]
+    t = np.linspace(0.0, 1.0, 2500)[None, :, None]
     samples = (a[:, None] + t * (b - a)[:, None]).reshape(-1, 3)
     dense = grid.is_free(samples).reshape(400, -1).all(axis=1)
     assert np.array_equal(fast, dense)

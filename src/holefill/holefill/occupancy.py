@@ -51,82 +51,120 @@ class GridConfig:
 
 
 @numba.njit(cache=True, nogil=True)
-def _axis_setup(a: float, b: float, cell: int) -> tuple[int, float, float]:
-    """DDA step direction, parameter of the first boundary crossing and per-cell increment."""
-    d = b - a
+def _next_crossing(a: float, d: float, cell: int) -> float:
+    """Segment parameter (from its start, in cell units) where it next leaves ``cell`` along one axis."""
     if d > 0.0:
-        return 1, (cell + 1.0 - a) / d, 1.0 / d
+        return (cell + 1.0 - a) / d
     if d < 0.0:
-        return -1, (a - cell) / -d, -1.0 / d
-    return 0, np.inf, np.inf
+        return (a - cell) / -d
+    return np.inf
 
 
 @numba.njit(cache=True, nogil=True)
-def segment_free(blocked: np.ndarray, origin: np.ndarray, inv_res: float, a: np.ndarray, b: np.ndarray) -> bool:
-    """Whether every cell the segment a-b crosses is free (Amanatides-Woo traversal of a 3-D bool grid).
+def _cube_exit(a: float, d: float, low: float, high: float) -> float:
+    """Segment parameter where the coordinate ``a + t d`` leaves [low, high) (inf: never)."""
+    if d > 0.0:
+        return (high - a) / d
+    if d < 0.0:
+        return (a - low) / -d
+    return np.inf
 
-    Both end cells must lie inside the grid; the cells between them then do too (the grid
-    is convex and each axis index moves monotonically), so the walk needs no bounds checks.
+
+@numba.njit(cache=True, nogil=True)
+def segment_free(skip: np.ndarray, origin: np.ndarray, inv_res: float, a: np.ndarray, b: np.ndarray) -> bool:
+    """Whether every cell the segment a-b crosses is free: Amanatides-Woo traversal that jumps through open space.
+
+    ``skip`` holds each cell's chessboard distance to the nearest blocked cell (0: blocked). In a
+    cell at distance r >= 3 every cell of the cube of half-size r - 1 around it is free, so the
+    walk jumps to where the segment leaves the cube one cell smaller (landing inside the free
+    cube despite round-off) and restarts there. Both end cells must lie inside the grid; the
+    cells between them then do too (the grid is convex).
     """
-    nx, ny, nz = blocked.shape
+    nx, ny, nz = skip.shape
     ax = (a[0] - origin[0]) * inv_res
     ay = (a[1] - origin[1]) * inv_res
     az = (a[2] - origin[2]) * inv_res
-    bx = (b[0] - origin[0]) * inv_res
-    by = (b[1] - origin[1]) * inv_res
-    bz = (b[2] - origin[2]) * inv_res
+    dx = (b[0] - origin[0]) * inv_res - ax
+    dy = (b[1] - origin[1]) * inv_res - ay
+    dz = (b[2] - origin[2]) * inv_res - az
     i, j, k = int(np.floor(ax)), int(np.floor(ay)), int(np.floor(az))
-    ie, je, ke = int(np.floor(bx)), int(np.floor(by)), int(np.floor(bz))
+    ie, je, ke = int(np.floor(ax + dx)), int(np.floor(ay + dy)), int(np.floor(az + dz))
     if i < 0 or j < 0 or k < 0 or i >= nx or j >= ny or k >= nz:
         return False
     if ie < 0 or je < 0 or ke < 0 or ie >= nx or je >= ny or ke >= nz:
         return False
-    flat = blocked.ravel()
+    flat = skip.ravel()
     sxy = ny * nz
-    cell = i * sxy + j * nz + k
-    if flat[cell] or flat[ie * sxy + je * nz + ke]:
+    if flat[ie * sxy + je * nz + ke] == 0:
         return False
-    sx, tx, dtx = _axis_setup(ax, bx, i)
-    sy, ty, dty = _axis_setup(ay, by, j)
-    sz, tz, dtz = _axis_setup(az, bz, k)
-    stride_x, stride_y = sx * sxy, sy * nz
-    left_x, left_y, left_z = abs(ie - i), abs(je - j), abs(ke - k)
-    for _ in range(left_x + left_y + left_z):
-        # An axis whose index already reached the end cell never steps again (guards against
-        # round-off in the crossing parameters at the segment's far end).
-        if left_x > 0 and (tx <= ty or left_y == 0) and (tx <= tz or left_z == 0):
-            cell += stride_x
-            tx += dtx
-            left_x -= 1
-        elif left_y > 0 and (ty <= tz or left_z == 0):
-            cell += stride_y
-            ty += dty
-            left_y -= 1
-        else:
-            cell += sz
-            tz += dtz
-            left_z -= 1
-        if flat[cell]:
-            return False
-    return True
+    sx = 1 if dx > 0.0 else -1
+    sy = 1 if dy > 0.0 else -1
+    sz = 1 if dz > 0.0 else -1
+    dtx = np.inf if dx == 0.0 else 1.0 / abs(dx)
+    dty = np.inf if dy == 0.0 else 1.0 / abs(dy)
+    dtz = np.inf if dz == 0.0 else 1.0 / abs(dz)
+    while True:
+        cell = i * sxy + j * nz + k
+        tx, ty, tz = _next_crossing(ax, dx, i), _next_crossing(ay, dy, j), _next_crossing(az, dz, k)
+        left_x, left_y, left_z = max(0, (ie - i) * sx), max(0, (je - j) * sy), max(0, (ke - k) * sz)
+        jumped = False
+        while True:
+            r = flat[cell]
+            if r == 0:
+                return False
+            if left_x + left_y + left_z == 0:
+                return True
+            if r >= 3:
+                q = r - 2
+                t = min(
+                    _cube_exit(ax, dx, i - q, i + q + 1.0),
+                    _cube_exit(ay, dy, j - q, j + q + 1.0),
+                    _cube_exit(az, dz, k - q, k + q + 1.0),
+                )
+                if t >= 1.0:
+                    return True
+                i = min(max(int(np.floor(ax + t * dx)), 0), nx - 1)
+                j = min(max(int(np.floor(ay + t * dy)), 0), ny - 1)
+                k = min(max(int(np.floor(az + t * dz)), 0), nz - 1)
+                jumped = True
+                break
+            # An axis whose index already reached the end cell never steps again (guards against
+            # round-off in the crossing parameters at the segment's far end).
+            if left_x > 0 and (tx <= ty or left_y == 0) and (tx <= tz or left_z == 0):
+                i += sx
+                cell += sx * sxy
+                tx += dtx
+                left_x -= 1
+            elif left_y > 0 and (ty <= tz or left_z == 0):
+                j += sy
+                cell += sy * nz
+                ty += dty
+                left_y -= 1
+            else:
+                k += sz
+                cell += sz
+                tz += dtz
+                left_z -= 1
+        if not jumped:
+            return True
 
 
 @numba.njit(cache=True, nogil=True)
-def _segments_free(blocked: np.ndarray, origin: np.ndarray, inv_res: float, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+def _segments_free(skip: np.ndarray, origin: np.ndarray, inv_res: float, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     out = np.empty(a.shape[0], dtype=np.bool_)
     for k in range(a.shape[0]):
-        out[k] = segment_free(blocked, origin, inv_res, a[k], b[k])
+        out[k] = segment_free(skip, origin, inv_res, a[k], b[k])
     return out
 
 
 @numba.njit(cache=True, nogil=True)
-def _pairwise_free(blocked: np.ndarray, origin: np.ndarray, inv_res: float, p: np.ndarray) -> np.ndarray:
+def _pairwise_free(skip: np.ndarray, origin: np.ndarray, inv_res: float, p: np.ndarray) -> np.ndarray:
     n = p.shape[0]
     out = np.zeros((n, n), dtype=np.bool_)
     for i in range(n):
         out[i, i] = True
         for j in range(i + 1, n):
-            free = segment_free(blocked, origin, inv_res, p[i], p[j])
+            free = segment_free(skip, origin, inv_res, p[i], p[j])
             out[i, j] = free
             out[j, i] = free
     return out
@@ -165,6 +203,16 @@ class OccupancyGrid:
         self.resolution_m = float(resolution_m)
         self.inv_resolution = 1.0 / self.resolution_m
         self.distance_m = distance_m
+        self._skip: npt.NDArray[np.uint8] | None = None
+
+    @property
+    def skip(self) -> npt.NDArray[np.uint8]:
+        """Chessboard distance (cells, capped at 255) from each cell to the nearest blocked one; 0 = blocked."""
+        if self._skip is None:
+            distance = ndimage.distance_transform_cdt(~self.blocked, metric="chessboard")
+            distance[distance < 0] = 255  # no blocked cell at all
+            self._skip = np.minimum(distance, 255).astype(np.uint8)
+        return self._skip
 
     @classmethod
     def from_points(
@@ -235,7 +283,7 @@ class OccupancyGrid:
         b = np.ascontiguousarray(np.asarray(ends_m, dtype=np.float64).reshape(-1, 3))
         if a.shape != b.shape:
             raise OccupancyError(f"{len(a)} segment starts for {len(b)} ends")
-        return _segments_free(self.blocked, self.origin_m, self.inv_resolution, a, b)
+        return _segments_free(self.skip, self.origin_m, self.inv_resolution, a, b)
 
     def segment_free(self, start_m: npt.ArrayLike, end_m: npt.ArrayLike) -> bool:
         """Line of sight between two points."""
@@ -244,7 +292,7 @@ class OccupancyGrid:
     def pairwise_free(self, points_m: npt.ArrayLike) -> npt.NDArray[np.bool_]:
         """Line of sight between every pair of points (N x N, symmetric)."""
         p = np.ascontiguousarray(np.asarray(points_m, dtype=np.float64).reshape(-1, 3))
-        return _pairwise_free(self.blocked, self.origin_m, self.inv_resolution, p)
+        return _pairwise_free(self.skip, self.origin_m, self.inv_resolution, p)
 
     def nearest_free(self, point_m: npt.ArrayLike, max_distance_m: float = 2.0) -> npt.NDArray[np.float64]:
         """Centre of the free cell nearest to a point, searched within ``max_distance_m``."""

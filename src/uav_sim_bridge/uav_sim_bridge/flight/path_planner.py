@@ -99,7 +99,7 @@ def _dist(a: np.ndarray, b: np.ndarray) -> float:
 
 @numba.njit(cache=True, nogil=True)
 def _search(
-    blocked: np.ndarray,
+    skip: np.ndarray,
     origin: np.ndarray,
     inv_res: float,
     nodes: np.ndarray,
@@ -188,7 +188,7 @@ def _search(
             continue
         a = anchor[p]
         a_pt = src if a == -1 else nodes[a]
-        if segment_free(blocked, origin, inv_res, a_pt, nodes[v]):
+        if segment_free(skip, origin, inv_res, a_pt, nodes[v]):
             anchor[v] = a
             pulled[v] = (0.0 if a == -1 else pulled[a]) + _dist(a_pt, nodes[v])
         else:
@@ -203,7 +203,7 @@ def _search(
         tgt = points[targets[q]]
         a = anchor[m]
         a_pt = src if a == -1 else nodes[a]
-        if segment_free(blocked, origin, inv_res, a_pt, tgt):
+        if segment_free(skip, origin, inv_res, a_pt, tgt):
             last[q] = a
             lengths[q] = (0.0 if a == -1 else pulled[a]) + _dist(a_pt, tgt)
         else:
@@ -214,7 +214,7 @@ def _search(
 
 @numba.njit(cache=True, nogil=True)
 def _blocked_lengths(
-    blocked: np.ndarray,
+    skip: np.ndarray,
     origin: np.ndarray,
     inv_res: float,
     nodes: np.ndarray,
@@ -234,7 +234,7 @@ def _blocked_lengths(
     for s in range(sources.shape[0]):
         lo, hi = target_ptr[s], target_ptr[s + 1]
         lengths, _, _ = _search(
-            blocked, origin, inv_res, nodes, indptr, indices, weights,
+            skip, origin, inv_res, nodes, indptr, indices, weights,
             points, att_ptr, att_nodes, att_d, sources[s], target_ids[lo:hi],
         )
         out[lo:hi] = lengths
@@ -243,7 +243,7 @@ def _blocked_lengths(
 
 @numba.njit(cache=True, nogil=True)
 def _blocked_pairs(
-    blocked: np.ndarray, origin: np.ndarray, inv_res: float, points: np.ndarray, rank: np.ndarray, usable: np.ndarray
+    skip: np.ndarray, origin: np.ndarray, inv_res: float, points: np.ndarray, rank: np.ndarray, usable: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
     """Usable pairs (i, j) with rank[i] < rank[j] whose straight segment is blocked, grouped by i."""
     n = points.shape[0]
@@ -256,7 +256,7 @@ def _blocked_pairs(
         for j in range(n):
             if rank[j] <= rank[i] or not usable[j]:
                 continue
-            if segment_free(blocked, origin, inv_res, points[i], points[j]):
+            if segment_free(skip, origin, inv_res, points[i], points[j]):
                 continue
             if count == src.shape[0]:
                 grow = max(1024, 2 * count)
@@ -332,7 +332,7 @@ class PathPlanner:
 
     def _kernel_args(self) -> tuple[object, ...]:
         g = self.grid
-        return (g.blocked, g.origin_m, g.inv_resolution, self.nodes_m, self._indptr, self._indices, self._weights)
+        return (g.skip, g.origin_m, g.inv_resolution, self.nodes_m, self._indptr, self._indices, self._weights)
 
     def plan(self, start_m: npt.ArrayLike, goal_m: npt.ArrayLike) -> PlannedPath:
         """Collision-free polyline from start to goal (both must lie in free cells): the leg the cost matrix prices."""
@@ -373,7 +373,7 @@ class PathPlanner:
         cost = np.sqrt(((pts[:, None, :] - pts[None, :, :]) ** 2).sum(axis=2))
         free = self.grid.is_free(pts)
         g = self.grid
-        src, dst = _blocked_pairs(g.blocked, g.origin_m, g.inv_resolution, pts, _lexicographic_rank(pts), free)
+        src, dst = _blocked_pairs(g.skip, g.origin_m, g.inv_resolution, pts, _lexicographic_rank(pts), free)
         if len(src):
             sources, starts = np.unique(src, return_index=True)
             target_ptr = np.append(starts, len(src)).astype(np.int64)
