@@ -82,6 +82,16 @@ def test_duplicates_and_non_finite_points_are_handled(make_annulus) -> None:
     assert result.holes[0].indices.max() < len(points)
 
 
+def test_near_duplicates_merge_and_points_sharing_only_x_do_not(make_annulus) -> None:
+    points = make_annulus()
+    twins = points[:300] + np.array([0.0, 4e-8, -4e-8])
+    same_x = points[300:600] * np.array([1.0, 0.0, 1.0]) + np.array([0.0, 2.0, 0.0])
+    result = detect_holes(np.vstack([points, twins, same_x]), DetectorConfig(duplicate_tolerance_m=1e-7))
+    assert result.params["distinct_points"] == len(points) + 300
+    assert "merged 300 duplicate points" in result.warnings
+    assert np.array_equal(result.probabilities.combined[len(points) : len(points) + 300], result.probabilities.combined[:300])
+
+
 def test_fewer_points_than_k_lowers_k_with_a_warning() -> None:
     points = np.random.default_rng(0).uniform(size=(12, 3))
     result = detect_holes(points, DetectorConfig(k_neighbours=20))

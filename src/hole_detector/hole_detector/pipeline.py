@@ -194,37 +194,39 @@ def _as_points(points: np.ndarray) -> np.ndarray:
 def _distinct_points(
     xyz: np.ndarray, k: int, tolerance_m: float
 ) -> tuple[np.ndarray, cKDTree | None, tuple[np.ndarray, np.ndarray] | None, np.ndarray, np.ndarray]:
-    """Merge points closer than the tolerance; the K-nearest query is reused when there are none.
+    """Merge points closer than the tolerance before any neighbour query, then query the rest once.
 
-    Returns the distinct points, their tree and (k+1)-nearest query, the positions kept, and for
-    every input position the distinct point it became.
+    Only points whose x lies within the tolerance of another point's x can be duplicates (one
+    sort finds them); those are grouped by a radius search among themselves. Returns the
+    distinct points, their tree and (k+1)-nearest query, the positions kept, and for every input
+    position the distinct point it became.
     """
     n = xyz.shape[0]
     identity = np.arange(n)
     if n == 0:
         return xyz, None, None, identity, identity
-    tree = cKDTree(xyz)
-    knn = knn_query(tree, xyz, k)
-    if knn[0].shape[1] < 2:
-        return xyz, tree, knn, identity, identity
-    suspects = np.flatnonzero(knn[0][:, 1] <= tolerance_m)
-    if suspects.size == 0:
-        return xyz, tree, knn, identity, identity
-    pairs = cKDTree(xyz[suspects]).query_pairs(tolerance_m, output_type="ndarray")
-    m = suspects.size
-    graph = coo_matrix((np.ones(pairs.shape[0], dtype=np.int8), (pairs[:, 0], pairs[:, 1])), shape=(m, m))
-    _, labels = connected_components(graph, directed=False)
-    first = np.full(labels.max() + 1, n, dtype=np.int64)
-    np.minimum.at(first, labels, suspects)
-    target = identity.copy()
-    target[suspects] = first[labels]
-    keep = np.flatnonzero(target == identity)
-    position = np.empty(n, dtype=np.int64)
-    position[keep] = np.arange(keep.size)
-    distinct = xyz[keep]
+    order = np.argsort(xyz[:, 0], kind="stable")
+    close = np.flatnonzero(np.diff(xyz[order, 0]) <= tolerance_m)
+    suspects = np.unique(np.concatenate([order[close], order[close + 1]]))
+    keep, rep_of = identity, identity
+    if suspects.size:
+        pairs = cKDTree(xyz[suspects]).query_pairs(tolerance_m, output_type="ndarray")
+        if pairs.size:
+            m = suspects.size
+            graph = coo_matrix((np.ones(pairs.shape[0], dtype=np.int8), (pairs[:, 0], pairs[:, 1])), shape=(m, m))
+            _, labels = connected_components(graph, directed=False)
+            first = np.full(labels.max() + 1, n, dtype=np.int64)
+            np.minimum.at(first, labels, suspects)
+            target = identity.copy()
+            target[suspects] = first[labels]
+            keep = np.flatnonzero(target == identity)
+            position = np.empty(n, dtype=np.int64)
+            position[keep] = np.arange(keep.size)
+            rep_of = position[target]
+    distinct = xyz[keep] if keep.size < n else xyz
     tree = cKDTree(distinct)
-    again = knn_query(tree, distinct, k) if keep.size > k else None
-    return distinct, tree, again, keep, position[target]
+    knn = knn_query(tree, distinct, k) if keep.size > k else None
+    return distinct, tree, knn, keep, rep_of
 
 
 def _resolve_scale(cfg: DetectorConfig, spacing_m: float, epsilon_m: float) -> ResolvedScale:

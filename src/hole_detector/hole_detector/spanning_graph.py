@@ -24,12 +24,16 @@ from scipy.spatial import cKDTree
 from hole_detector.neighbourhood import Neighbourhood
 
 __all__ = [
+    "BRIDGE_NEIGHBOURS",
     "SpanningGraph",
     "candidate_edges",
     "edge_weights",
     "min_loop_edges",
     "minimum_spanning_graph",
 ]
+
+#: Bridge edges per boundary point: its nearest other boundary points within the bridge radius.
+BRIDGE_NEIGHBOURS = 8
 
 
 @dataclass(frozen=True)
@@ -67,22 +71,34 @@ def edge_weights(
 
 
 def candidate_edges(
-    nbr: Neighbourhood, boundary_mask: np.ndarray, points_m: np.ndarray | None = None, bridge_radius_m: float = 0.0
+    nbr: Neighbourhood,
+    boundary_mask: np.ndarray,
+    points_m: np.ndarray | None = None,
+    bridge_radius_m: float = 0.0,
+    bridge_neighbours: int = BRIDGE_NEIGHBOURS,
 ) -> np.ndarray:
-    """Edges (i, j), i < j, with both ends boundary points, (m, 2), sorted, each once.
+    """Edges (i, j), i < j, with both ends boundary points, (m, 2), each once.
 
-    The neighbourhood graph's edges (sec. 3.3.2), united with every pair of boundary points of
-    ``points_m`` closer than ``bridge_radius_m`` (0: none, the paper's graph).
+    The neighbourhood graph's edges (sec. 3.3.2), united with the edges from every boundary
+    point of ``points_m`` to its ``bridge_neighbours`` nearest other boundary points closer than
+    ``bridge_radius_m`` (0: none, the paper's graph).
     """
     mask = np.asarray(boundary_mask, dtype=np.bool_)
     edges = _candidate_edges(nbr.indptr, nbr.indices, mask)
-    if bridge_radius_m <= 0.0 or points_m is None:
-        return edges
     nodes = np.flatnonzero(mask)
-    pairs = cKDTree(points_m[nodes]).query_pairs(bridge_radius_m, output_type="ndarray")
-    both = np.vstack([edges, nodes[pairs]]) if pairs.size else edges
+    if bridge_radius_m <= 0.0 or points_m is None or nodes.size < 2:
+        return edges
+    k = min(bridge_neighbours + 1, nodes.size)
+    _, near = cKDTree(points_m[nodes]).query(points_m[nodes], k=k, distance_upper_bound=bridge_radius_m, workers=-1)
+    near = np.asarray(near).reshape(nodes.size, k)
+    rows = np.repeat(np.arange(nodes.size), k)
+    cols = near.reshape(-1)
+    ok = (cols < nodes.size) & (cols != rows)
+    a = nodes[rows[ok]]
+    b = nodes[cols[ok]]
     n = np.int64(points_m.shape[0])
-    keys = np.unique(both[:, 0] * n + both[:, 1])
+    keys = np.sort(np.concatenate([edges[:, 0] * n + edges[:, 1], np.minimum(a, b) * n + np.maximum(a, b)]))
+    keys = keys[np.concatenate([[True], keys[1:] != keys[:-1]])]
     return np.column_stack([keys // n, keys % n])
 
 
@@ -105,15 +121,16 @@ def minimum_spanning_graph(
     max_loops_per_component: int = 1,
     loop_overlap_fraction: float = 0.2,
     bridge_radius_m: float = 0.0,
+    bridge_neighbours: int = BRIDGE_NEIGHBOURS,
 ) -> SpanningGraph:
     """Modified Kruskal over the boundary points' neighbourhood edges (sec. 3.3.2).
 
     ``max_loops_per_component=1`` is the paper's MSG; 0 keeps every admissible loop that shares
     at most ``loop_overlap_fraction`` of its points with longer kept loops. ``bridge_radius_m``
-    adds edges between boundary points closer than it (see :func:`candidate_edges`).
+    and ``bridge_neighbours`` add edges between close boundary points (see :func:`candidate_edges`).
     """
     nodes = np.flatnonzero(boundary_mask).astype(np.int64)
-    edges = candidate_edges(nbr, boundary_mask, points_m, bridge_radius_m)
+    edges = candidate_edges(nbr, boundary_mask, points_m, bridge_radius_m, bridge_neighbours)
     weights = edge_weights(points_m, probability, mean_distance_m, edges)
     keep = weights <= max_edge_weight
     edges = edges[keep]
