@@ -6,6 +6,11 @@ Planning (``--scene DIR`` with cloud.ply, mesh.ply, scene.json and areas.json fr
   - thesis baseline: the Euclidean GTSP order, each leg then made collision-free,
   - ours: GTSP on the collision-free cost matrix, flown as planned,
   with planned length, flight time at the speed limits and the mesh clearance of every sample.
+Cost matrix: the planner's candidates (60 per cluster) for the scene's truth holes, random
+subsets of ``--sizes`` viewpoints, the all-pairs matrix by the old roadmap planner (commit
+``OLD_REV``, loaded from git, on the current grid) and by the current one in the same run:
+wall and CPU seconds beside the load average, the relative difference on the pairs both join,
+and whether each sampled matrix entry is the length of the leg ``plan`` flies.
 Recording: a publisher process sends 64 x 1024 scans at 10 Hz x the speed factor to a
 ``scan_recorder_node`` process; published vs recorded, write throughput, and a run killed with
 SIGKILL then recovered.
@@ -16,6 +21,7 @@ Prints a table and writes bench/results/flight.json.
 from __future__ import annotations
 
 import argparse
+import importlib
 import json
 import os
 import signal
@@ -30,6 +36,9 @@ from typing import Any
 import numpy as np
 
 RESULTS = Path(__file__).resolve().parent / "results" / "flight.json"
+REPO = Path(__file__).resolve().parent.parent
+#: The last commit with the old flight grid and the per-viewpoint Dijkstra cost matrix.
+OLD_REV = "1c08e8e"
 
 
 def _run(cmd: list[str]) -> None:
@@ -159,6 +168,103 @@ def bench_planning(scene: Path, time_limit_s: float) -> dict[str, Any]:
         "max_speed_xy_mps": traj_cfg.max_speed_xy_mps,
     }
     out["timings_s"] = {k: round(v, 2) for k, v in timings.items()}
+    return out
+
+
+def _old_flight_modules() -> tuple[Any, Any]:
+    """``occupancy_grid`` and ``path_planner`` of the flight package at ``OLD_REV``, imported from a temp copy."""
+    root = Path(tempfile.mkdtemp(prefix="holefill-bench-old-flight-"))
+    (root / "old_flight").mkdir()
+    (root / "old_flight" / "__init__.py").write_text("")
+    for name in ("occupancy_grid", "path_planner"):
+        text = subprocess.run(
+            ["git", "-C", str(REPO), "show", f"{OLD_REV}:src/uav_sim_bridge/uav_sim_bridge/flight/{name}.py"],
+            check=True, capture_output=True, text=True,
+        ).stdout
+        (root / "old_flight" / f"{name}.py").write_text(text.replace("uav_sim_bridge.flight.occupancy_grid", "old_flight.occupancy_grid"))
+    sys.path.insert(0, str(root))
+    return importlib.import_module("old_flight.occupancy_grid"), importlib.import_module("old_flight.path_planner")
+
+
+def candidate_viewpoints(scene: Path, cloud: np.ndarray) -> np.ndarray:
+    """Every distinct viewpoint the planner keeps (default 60 per cluster) for the scene's truth holes."""
+    from scan_area_planner.config import PlannerConfig, SensorModel
+    from scan_area_planner.pipeline import HoleInput, plan_scan_areas
+
+    truth = np.load(scene / "truth.npz")
+    owner = truth["boundary_hole"]
+    holes = [HoleInput(int(h), truth["boundary"][owner == h]) for h in np.unique(owner) if (owner == h).sum() >= 3]
+    plan = plan_scan_areas(holes, cloud, SensorModel(), PlannerConfig())
+    return np.unique(np.vstack([c.positions_m for c in plan.clusters]), axis=0)
+
+
+def _timed(fn: Any, *args: Any) -> tuple[Any, dict[str, float]]:
+    load = os.getloadavg()[0]
+    wall, cpu = time.perf_counter(), time.process_time()
+    out = fn(*args)
+    return out, {"wall_s": round(time.perf_counter() - wall, 2), "cpu_s": round(time.process_time() - cpu, 2),
+                 "load_before": round(load, 2), "load_after": round(os.getloadavg()[0], 2)}
+
+
+def bench_cost_matrix(scene: Path, sizes: list[int], seed: int) -> dict[str, Any]:
+    """Old vs new all-pairs cost matrix on the same viewpoint subsets of one scene."""
+    from holefill.cloud_io import read_points
+    from holefill.occupancy import GridConfig, OccupancyGrid
+    from uav_sim_bridge.flight.path_planner import PathPlanner
+
+    _, old_planner_mod = _old_flight_modules()
+    cloud = read_points(scene / "cloud.ply")
+    candidates = candidate_viewpoints(scene, cloud)
+    cfg = GridConfig()
+    grid, grid_t = _timed(OccupancyGrid.from_points, cloud, cfg)
+    planner, roadmap_t = _timed(PathPlanner, grid)
+    # The old planner runs on the same (current) grid, so only the path search differs.
+    old_planner, old_roadmap_t = _timed(old_planner_mod.PathPlanner, grid)
+    pool = candidates[grid.is_free(candidates)]
+    planner.pairwise_lengths(pool[:8])
+    old_planner.pairwise_lengths(pool[:8])
+    rng = np.random.default_rng(seed)
+    out: dict[str, Any] = {
+        "scene": str(scene), "candidates": len(candidates), "free_in_the_grid": len(pool),
+        "clearance_m": cfg.clearance_m, "resolution_m": cfg.resolution_m, "old_rev": OLD_REV,
+        "roadmap_nodes": {"old": len(old_planner.nodes_m), "new": len(planner.nodes_m)},
+        "grid_build_new": grid_t, "roadmap_build": {"old": old_roadmap_t, "new": roadmap_t}, "sizes": [],
+    }
+    unreachable = planner.config.unreachable_cost_m
+    for n in sizes:
+        pts = pool[rng.permutation(len(pool))[:n]]
+        new, new_t = _timed(planner.pairwise_lengths, pts)
+        old, old_t = _timed(old_planner.pairwise_lengths, pts)
+        both = (new < unreachable) & (old < unreachable)
+        np.fill_diagonal(both, False)
+        rel = (new[both] - old[both]) / np.maximum(old[both], 1e-9)
+        euclid = np.sqrt(((pts[:, None] - pts[None]) ** 2).sum(axis=2))
+        detour = np.argwhere(np.triu(new > euclid + 1e-9) & (new < unreachable))
+        sample = detour[rng.permutation(len(detour))[:200]]
+        flown = [planner.plan(pts[i], pts[j]) for i, j in sample]
+        row = {
+            "viewpoints": n, "old": old_t, "new": new_t,
+            "speedup_wall": round(old_t["wall_s"] / max(new_t["wall_s"], 1e-9), 1),
+            "speedup_cpu": round(old_t["cpu_s"] / max(new_t["cpu_s"], 1e-9), 1),
+            "pairs_joined_by_both": int(both.sum() // 2),
+            "pairs_unreachable": {"old": int(np.triu(old >= unreachable).sum()), "new": int(np.triu(new >= unreachable).sum())},
+            "pairs_around_obstacles_new": len(detour),
+            "max_abs_relative_difference": round(float(np.abs(rel).max()), 4),
+            "p99_abs_relative_difference": round(float(np.percentile(np.abs(rel), 99)), 4),
+            "mean_relative_difference": round(float(rel.mean()), 5),
+            "share_new_shorter": round(float((rel < -1e-9).mean()), 4),
+            "share_new_longer": round(float((rel > 1e-9).mean()), 4),
+            "old_shortened_costs": n <= old_planner.config.shorten_max_points,
+            "sampled_legs": len(flown),
+            "sampled_legs_max_abs_cost_minus_flown_m": float(max(
+                (abs(new[i, j] - leg.length_m) for (i, j), leg in zip(sample, flown, strict=True)), default=0.0)),
+            "sampled_legs_all_free": bool(all(grid.segments_free(leg.points_m[:-1], leg.points_m[1:]).all() for leg in flown)),
+        }
+        out["sizes"].append(row)
+        print(f"{n:5d} viewpoints: old {old_t['wall_s']:7.2f} s wall {old_t['cpu_s']:7.2f} s cpu | new "
+              f"{new_t['wall_s']:6.2f} s wall {new_t['cpu_s']:6.2f} s cpu (load {new_t['load_before']}) | "
+              f"max |rel diff| {row['max_abs_relative_difference']}, mean {row['mean_relative_difference']}, "
+              f"cost - flown <= {row['sampled_legs_max_abs_cost_minus_flown_m']:.1e} m", flush=True)
     return out
 
 
@@ -303,6 +409,9 @@ def main() -> int:
     parser.add_argument("--kill-after-s", type=float, default=10.0)
     parser.add_argument("--skip-recording", action="store_true")
     parser.add_argument("--skip-planning", action="store_true")
+    parser.add_argument("--skip-cost-matrix", action="store_true")
+    parser.add_argument("--sizes", type=int, nargs="+", default=[500, 1000, 2000, 3000],
+                        help="viewpoint counts of the cost-matrix comparison")
     args = parser.parse_args()
     results: dict[str, Any] = {}
     if RESULTS.is_file():
@@ -319,6 +428,9 @@ def main() -> int:
             print(f"{key:32s} {r['planned_length_m']:9.1f} {r['flight_time_s']:7.1f} {r['min_mesh_clearance_m']:9.3f} "
                   f"{r['samples_within_0.1m_of_mesh']:6d}")
         print("timings", p["timings_s"], "scene", p["scene"])
+    if not args.skip_cost_matrix:
+        results["cost_matrix"] = bench_cost_matrix(ensure_scene(args.scene, args.seed), args.sizes, args.seed)
+        RESULTS.write_text(json.dumps(results, indent=2) + "\n")
     if not args.skip_recording:
         results["recording"] = bench_recording(args.speed_factor, args.minutes, args.kill_after_s)
         r = results["recording"]

@@ -29,8 +29,8 @@ __all__ = ["PathPlanner", "PlannedPath", "PlannerConfig", "pairwise_path_lengths
 class PlannerConfig:
     """Roadmap density, how far nodes connect, and the cost of a pair that cannot be joined."""
 
-    roadmap_spacing_m: float = 1.0
-    connect_radius_m: float = 2.0
+    roadmap_spacing_m: float = 0.8
+    connect_radius_m: float = 1.6
     unreachable_cost_m: float = 1.0e6
 
     def __post_init__(self) -> None:
