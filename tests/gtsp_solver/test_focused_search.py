@@ -35,8 +35,8 @@ def test_focused_search_from_scratch_reaches_a_local_optimum() -> None:
     run = _Memetic(model, SolverConfig())
     t = run.random_tour()
     dirty = np.ones(40, dtype=bool)
-    opt = focused_local_search(model.D, model.X, model.zin, t, model.members, model.offsets,
-                               model.cluster_of, run.nbr, model.eps, 3, dirty)
+    opt = focused_local_search(model.D, model.X, model.XM, model.zin, t, model.members,
+                               model.offsets, model.cluster_of, run.nbr, model.eps, 3, dirty, 0)
     instance.check_tour(opt)
     assert not dirty.any()
     assert instance.tour_cost(opt) < instance.tour_cost(t)
@@ -52,7 +52,25 @@ def test_focused_search_repairs_a_ruined_tour() -> None:
     parent = run.improve(run.random_tour())
     child = run.ruin(parent)
     dirty = changed_clusters(child, parent, model.cluster_of, 40)
-    out = focused_local_search(model.D, model.X, model.zin, child, model.members,
-                               model.offsets, model.cluster_of, run.nbr, model.eps, 3, dirty)
+    out = focused_local_search(model.D, model.X, model.XM, model.zin, child, model.members,
+                               model.offsets, model.cluster_of, run.nbr, model.eps, 3, dirty, 3)
     instance.check_tour(out)
     assert instance.tour_cost(out) <= instance.tour_cost(child) + 1e-9
+
+
+def test_windowed_co_leaves_no_gaining_window_of_the_radius() -> None:
+    instance = blobs(4, 30, 12)
+    model = _prepare(instance)
+    run = _Memetic(model, SolverConfig())
+    dirty = np.ones(30, dtype=bool)
+    opt = focused_local_search(model.D, model.X, model.XM, model.zin, run.random_tour(),
+                               model.members, model.offsets, model.cluster_of, run.nbr,
+                               model.eps, 3, dirty, 2)
+    instance.check_tour(opt)
+    work = np.empty((3, 12))
+    par = np.empty((30, 12), dtype=np.int64)
+    path = np.empty(30, dtype=np.int64)
+    for a in range(30):
+        assert not ls.window_optimize(model.D, model.X, model.XM, model.zin, opt.copy(), a, 5,
+                                      model.members, model.offsets, model.cluster_of,
+                                      model.eps, work, par, path)

@@ -5,6 +5,8 @@ from __future__ import annotations
 import itertools
 
 import numpy as np
+import pytest
+from gtsp_solver.instance import GtspInstance
 from gtsp_solver.solver import SolverConfig, _Memetic, _prepare
 
 from gtsp_solver import local_search as ls
@@ -26,7 +28,7 @@ def test_cluster_optimization_matches_brute_force() -> None:
     instance, model, _, t = _model(4, 5, symmetric=False)
     best = min(instance.tour_cost(choice) for choice in itertools.product(
         *(instance.clusters[int(instance.cluster_of[v])] for v in t)))
-    opt = ls.cluster_optimize(model.D, model.X, model.zin, t, model.members, model.offsets,
+    opt = ls.cluster_optimize(model.D, model.X, model.XM, model.zin, t, model.members, model.offsets,
                               model.cluster_of)
     assert instance.tour_cost(opt) == best
     assert [int(instance.cluster_of[v]) for v in np.roll(opt, -list(opt).index(opt[0]))] \
@@ -45,7 +47,7 @@ def test_two_opt_on_asymmetric_costs_reports_true_gains() -> None:
 def test_insertion_keeps_one_node_per_cluster_and_improves() -> None:
     instance, model, nbr, t = _model(6, 30)
     before = instance.tour_cost(t)
-    assert ls.insertion_pass(model.D, model.X, model.zin, t, model.members, model.offsets,
+    assert ls.insertion_pass(model.D, model.X, model.XM, model.zin, t, model.members, model.offsets,
                              model.cluster_of, nbr, model.eps)
     instance.check_tour(t)
     assert instance.tour_cost(t) < before
@@ -61,13 +63,13 @@ def test_or_opt_keeps_one_node_per_cluster_and_improves() -> None:
 
 def test_local_search_reaches_a_local_optimum() -> None:
     instance, model, nbr, t = _model(8, 40)
-    opt = ls.local_search(model.D, model.X, model.zin, t, model.members, model.offsets,
-                          model.cluster_of, nbr, model.eps, 3)
+    opt = ls.local_search(model.D, model.X, model.XM, model.zin, t, model.members,
+                          model.offsets, model.cluster_of, nbr, model.eps, 3)
     instance.check_tour(opt)
     again = opt.copy()
     assert not ls.two_opt_pass(model.D, model.X, model.zin, again, model.cluster_of, nbr,
                                model.eps)
-    assert not ls.insertion_pass(model.D, model.X, model.zin, again, model.members,
+    assert not ls.insertion_pass(model.D, model.X, model.XM, model.zin, again, model.members,
                                  model.offsets, model.cluster_of, nbr, model.eps)
     assert instance.tour_cost(opt) < instance.tour_cost(t)
 
@@ -83,6 +85,113 @@ def test_cluster_distances_are_cheapest_edges_either_way() -> None:
 def test_ruin_recreate_returns_a_complete_tour() -> None:
     instance, model, _, t = _model(9, 20)
     order = _Memetic(model, SolverConfig()).order
-    out = ls.ruin_recreate(model.D, model.X, model.zin, t, model.members, model.offsets,
-                           model.cluster_of, order, 3, 6, np.arange(6)[::-1].copy())
+    out = ls.ruin_recreate(model.D, model.X, model.XM, model.zin, t, model.members, model.offsets,
+                           model.cluster_of, order, 3, 6, np.arange(6)[::-1].copy(), 0)
     instance.check_tour(out)
+
+
+def _blobs(seed: int, m: int, size: int, dims: int, *, start: bool) -> GtspInstance:
+    """m clusters of ``size`` points in ``dims`` D; with ``start`` a take-off point of its own
+    cluster begins an open tour (edges into it are free)."""
+    rng = np.random.default_rng(seed)
+    pts = (rng.random((m, 1, dims)) * 10.0 + rng.normal(0.0, 1.0, (m, size, dims)))
+    pts = pts.reshape(-1, dims)
+    clusters = [np.arange(size * k, size * k + size) for k in range(m)]
+    if start:
+        pts = np.vstack([pts, np.zeros((1, dims))])
+        clusters.append(np.array([m * size]))
+    return GtspInstance(clusters=tuple(clusters), coords=pts, start=m * size if start else None,
+                        closed=not start)
+
+
+def _window_brute_force(instance: GtspInstance, t: np.ndarray, a: int, w: int) -> float:
+    """Cheapest tour that keeps t outside positions a..a+w-1 and re-picks nodes inside."""
+    m = t.size
+    idx = [(a + k) % m for k in range(w)]
+    best = np.inf
+    for choice in itertools.product(*(instance.clusters[int(instance.cluster_of[t[i]])]
+                                      for i in idx)):
+        trial = t.copy()
+        trial[idx] = choice
+        best = min(best, instance.tour_cost(np.roll(trial, -int(np.flatnonzero(
+            trial == instance.start)[0])) if instance.start is not None else trial))
+    return best
+
+
+@pytest.mark.parametrize(("dims", "start"), [(3, True), (2, False), (3, False)])
+def test_coordinate_cluster_optimization_matches_brute_force(dims: int, start: bool) -> None:
+    instance = _blobs(dims, 4, 5, dims, start=start)
+    model = _prepare(instance)
+    order = np.random.default_rng(1).permutation(instance.n_clusters)
+    t = np.array([instance.clusters[k][0] for k in order])
+    opt = ls.cluster_optimize(model.D, model.X, model.XM, model.zin, t, model.members,
+                              model.offsets, model.cluster_of)
+    assert instance.tour_cost(np.roll(opt, -int(np.flatnonzero(opt == instance.start)[0]))
+                              if start else opt) == pytest.approx(
+        _window_brute_force(instance, t, 0, t.size), abs=1e-12)
+
+
+@pytest.mark.parametrize("symmetric", [True, False])
+def test_window_optimization_matches_brute_force_and_keeps_the_rest(symmetric: bool) -> None:
+    instance, model, _, t = _model(11, 9, symmetric=symmetric)
+    work = np.empty((3, 4))
+    par = np.empty((9, 4), dtype=np.int64)
+    path = np.empty(9, dtype=np.int64)
+    for a, w in ((7, 4), (2, 3), (0, 1)):
+        u = t.copy()
+        gained = ls.window_optimize(model.D, model.X, model.XM, model.zin, u, a, w,
+                                    model.members, model.offsets, model.cluster_of, model.eps,
+                                    work, par, path)
+        inside = np.zeros(9, dtype=bool)
+        inside[[(a + k) % 9 for k in range(w)]] = True
+        assert (u[~inside] == t[~inside]).all()
+        assert instance.tour_cost(u) == _window_brute_force(instance, t, a, w)
+        assert gained == (instance.tour_cost(u) < instance.tour_cost(t))
+
+
+def test_window_optimization_on_coordinates_with_a_free_return_to_start() -> None:
+    instance = _blobs(4, 5, 4, 3, start=True)
+    model = _prepare(instance)
+    t = np.array([instance.clusters[k][-1] for k in (5, 2, 0, 4, 1, 3)])
+    work = np.empty((3, 4))
+    par = np.empty((6, 4), dtype=np.int64)
+    path = np.empty(6, dtype=np.int64)
+    u = t.copy()
+    ls.window_optimize(model.D, model.X, model.XM, model.zin, u, 3, 3, model.members,
+                       model.offsets, model.cluster_of, model.eps, work, par, path)
+    assert instance.tour_cost(u) == pytest.approx(_window_brute_force(instance, t, 3, 3),
+                                                  abs=1e-12)
+
+
+def test_cheapest_by_coords_is_the_cheapest_detour() -> None:
+    instance = _blobs(6, 3, 7, 3, start=True)
+    model = _prepare(instance)
+    fa = np.empty(7)
+    tb = np.empty(7)
+    start = instance.start
+    for a, b in ((0, 20), (3, start), (start, 9)):
+        best, v = ls.cheapest_by_coords(model.X, model.XM, model.zin, a, b, model.members, 7,
+                                        14, fa, tb, np.inf)
+        free_in = b == start
+        detours = [instance.cost(a, u) + (0.0 if free_in else instance.cost(u, b))
+                   - (0.0 if free_in else instance.cost(a, b)) for u in instance.clusters[1]]
+        assert v == instance.clusters[1][int(np.argmin(detours))]
+        assert best == pytest.approx(min(detours), abs=1e-12)
+        assert ls.cheapest_by_coords(model.X, model.XM, model.zin, a, b, model.members, 7, 14,
+                                     fa, tb, min(detours) - 1e-9) == (min(detours) - 1e-9, -1)
+
+
+def test_ruin_recreate_near_the_ruined_clusters_matches_anywhere_when_all_are_near() -> None:
+    instance = _blobs(7, 12, 6, 3, start=True)
+    model = _prepare(instance)
+    run = _Memetic(model, SolverConfig())
+    t = run.random_tour()
+    picks = np.array([2, 0, 3, 1])
+    anywhere = ls.ruin_recreate(model.D, model.X, model.XM, model.zin, t, model.members,
+                                model.offsets, model.cluster_of, run.order, 5, 4, picks, 0)
+    near_all = ls.ruin_recreate(model.D, model.X, model.XM, model.zin, t, model.members,
+                                model.offsets, model.cluster_of, run.order, 5, 4, picks, 13)
+    near_two = ls.ruin_recreate(model.D, model.X, model.XM, model.zin, t, model.members,
+                                model.offsets, model.cluster_of, run.order, 5, 4, picks, 2)
+    assert (near_all == anywhere).all()
+    instance.check_tour(np.roll(near_two, -int(np.flatnonzero(near_two == instance.start)[0])))

@@ -126,7 +126,8 @@ def test_reaches_best_known_on_gtsplib_40d198(gtsplib: Path) -> None:
 
 
 @pytest.mark.parametrize("field", [{"time_limit_s": 0.0}, {"population_size": 1},
-                                   {"mutation": "flip"}, {"ruin_fraction": 0.0}])
+                                   {"mutation": "flip"}, {"ruin_fraction": 0.0},
+                                   {"co_window": -1}, {"ruin_near": -1}])
 def test_config_rejects_bad_values(field: dict[str, object]) -> None:
     with pytest.raises(ValueError, match=next(iter(field))):
         SolverConfig(**field)  # type: ignore[arg-type]
@@ -141,8 +142,8 @@ def test_large_clusters_take_the_seeded_path_and_reach_the_optimum() -> None:
     best = math.inf
     for order in itertools.permutations(range(1, 6)):
         t = np.array([clusters[k][0] for k in (0, *order)])
-        opt = cluster_optimize(model.D, model.X, model.zin, t, model.members, model.offsets,
-                               model.cluster_of)
+        opt = cluster_optimize(model.D, model.X, model.XM, model.zin, t, model.members,
+                               model.offsets, model.cluster_of)
         best = min(best, instance.tour_cost(opt))
     result = solve(instance, SolverConfig(max_generations=5, population_size=6))
     assert result.cost == pytest.approx(best)

@@ -22,6 +22,7 @@ from gtsp_solver.local_search import (
     move_node,
     move_segment,
     sequence_cost,
+    window_optimize,
 )
 
 __all__ = ["changed_clusters", "focused_local_search"]
@@ -74,13 +75,14 @@ def _try_two_opt(D, X, zin, t, p, cluster_of, nbr, pos, fwd, bwd, eps, dirty):  
 
 
 @njit(cache=True)
-def _try_insertion(D, X, zin, t, c, members, offsets, cluster_of, nbr, pos, fwd, bwd, eps,
-                   dirty, buf):  # type: ignore[no-untyped-def]
+def _try_insertion(D, X, XM, zin, t, c, members, offsets, cluster_of, nbr, pos, fwd, bwd, eps,  # type: ignore[no-untyped-def]
+                   dirty, buf, work, edges):
     """Best move of cluster c (with its best node) next to a neighbour cluster, or its best
     node in place (GK "insertion"); applied if it gains."""
     m = t.size
     i = pos[c]
-    best_j, best_v = best_insertion_move(D, X, zin, t, c, i, members, offsets, nbr, pos, eps)
+    best_j, best_v = best_insertion_move(D, X, XM, zin, t, c, i, members, offsets, nbr, pos, eps,
+                                         work, edges)
     if best_j == -1:
         return False
     dirty[cluster_of[t[(i - 1) % m]]] = True
@@ -126,14 +128,65 @@ def _workspace(t, cluster_of):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True)
-def focused_local_search(D, X, zin, t, members, offsets, cluster_of, nbr, eps, max_or_len, dirty):  # type: ignore[no-untyped-def]
+def _window_pass(D, X, XM, zin, t, members, offsets, cluster_of, pos, eps, touched, radius,  # type: ignore[no-untyped-def]
+                 dirty, work, par, path):
+    """CO restricted to the windows within ``radius`` positions of a touched cluster (one
+    window per run of such positions); marks re-picked clusters and their tour neighbours
+    dirty, returns whether any window gained."""
+    m = t.size
+    inwin = np.zeros(m, dtype=np.bool_)
+    for c in range(offsets.size - 1):
+        if touched[c]:
+            for d in range(-radius, radius + 1):
+                inwin[(pos[c] + d) % m] = True
+    start = 0
+    while start < m and inwin[start]:
+        start += 1
+    if start == m:
+        # everything is in a window: all but one node, in one
+        inwin[0] = False
+        start = 0
+    old = t.copy()
+    gained = False
+    k = 0
+    while k < m:
+        p = (start + k) % m
+        if not inwin[p]:
+            k += 1
+            continue
+        w = 0
+        while k + w < m and inwin[(start + k + w) % m]:
+            w += 1
+        if window_optimize(D, X, XM, zin, t, p, w, members, offsets, cluster_of, eps, work, par,
+                           path):
+            gained = True
+        k += w
+    if gained:
+        for q in range(m):
+            if t[q] != old[q]:
+                for d in (q - 1, q, q + 1):
+                    _mark(t, cluster_of, dirty, d)
+    return gained
+
+
+@njit(cache=True)
+def focused_local_search(D, X, XM, zin, t, members, offsets, cluster_of, nbr, eps, max_or_len,  # type: ignore[no-untyped-def]
+                         dirty, radius):
     """Apply the neighbourhoods around clusters marked in ``dirty`` (don't-look bits, updated
-    in place) until none improves, then CO; returns the local optimum."""
+    in place) until none improves, then CO: over the whole tour when ``radius`` is 0, else
+    only within ``radius`` positions of the clusters examined since the last CO (O(radius s^2)
+    per change instead of O(m s^2)); returns the local optimum."""
     t = t.copy()
     m = t.size
     if m < 3:
-        return cluster_optimize(D, X, zin, t, members, offsets, cluster_of)
+        return cluster_optimize(D, X, XM, zin, t, members, offsets, cluster_of)
     pos, fwd, bwd, buf = _workspace(t, cluster_of)
+    maxsize = np.diff(offsets).max()
+    work = np.empty((3, maxsize))
+    par = np.empty((m, maxsize), dtype=np.int64)
+    path = np.empty(m, dtype=np.int64)
+    edges = np.empty((3, 1 + 2 * nbr.shape[1]), dtype=np.int64)
+    touched = np.zeros(offsets.size - 1, dtype=np.bool_)
     _refresh(D, X, zin, t, cluster_of, pos, fwd, bwd)
     while True:
         active = True
@@ -143,11 +196,12 @@ def focused_local_search(D, X, zin, t, members, offsets, cluster_of, nbr, eps, m
                 if not dirty[c]:
                     continue
                 active = True
+                touched[c] = True
                 if _try_two_opt(D, X, zin, t, pos[c], cluster_of, nbr, pos, fwd, bwd, eps,
                                 dirty):
                     continue
-                if _try_insertion(D, X, zin, t, c, members, offsets, cluster_of, nbr, pos, fwd,
-                                  bwd, eps, dirty, buf):
+                if _try_insertion(D, X, XM, zin, t, c, members, offsets, cluster_of, nbr, pos,
+                                  fwd, bwd, eps, dirty, buf, work, edges):
                     continue
                 moved = False
                 for length in range(2, max_or_len + 1):
@@ -160,8 +214,15 @@ def focused_local_search(D, X, zin, t, members, offsets, cluster_of, nbr, eps, m
                         break
                 if not moved:
                     dirty[c] = False
+        if radius > 0:
+            if not _window_pass(D, X, XM, zin, t, members, offsets, cluster_of, pos, eps,
+                                touched, radius, dirty, work, par, path):
+                return t
+            touched[:] = False
+            _refresh(D, X, zin, t, cluster_of, pos, fwd, bwd)
+            continue
         before = fwd[m - 1] + edge_cost(D, X, zin, t[m - 1], t[0])
-        opt = cluster_optimize(D, X, zin, t, members, offsets, cluster_of)
+        opt = cluster_optimize(D, X, XM, zin, t, members, offsets, cluster_of)
         if sequence_cost(D, X, zin, opt) >= before - eps:
             return t
         k0 = 0

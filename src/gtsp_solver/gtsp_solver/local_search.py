@@ -8,7 +8,9 @@ Asymmetric costs are handled exactly through prefix sums of forward and backward
 
 Every kernel takes the cost as ``(D, X, zin)``: ``D`` an n x n matrix, or empty with ``X`` the
 node coordinates (Euclidean cost computed on the fly, nodes past ``X`` are zero-cost dummies and
-edges into node ``zin`` are free: an open tour).
+edges into node ``zin`` are free: an open tour). Kernels that scan whole clusters also take
+``XM``, the coordinates in ``members`` order with one row per dimension, so the costs from one
+node to every node of a cluster are computed by contiguous (SIMD) loops.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ import numpy as np
 from numba import njit
 
 __all__ = [
+    "best_path",
     "cluster_distances",
     "cluster_optimize",
     "edge_cost",
@@ -25,6 +28,7 @@ __all__ = [
     "or_opt_pass",
     "sequence_cost",
     "two_opt_pass",
+    "window_optimize",
 ]
 
 
@@ -43,6 +47,52 @@ def edge_cost(D, X, zin, i, j):  # type: ignore[no-untyped-def]
         d = X[i, k] - X[j, k]
         s += d * d
     return np.sqrt(s)
+
+
+@njit(cache=True, inline="always")
+def _euclid_to_cluster(X, XM, u, lo, size, out):  # type: ignore[no-untyped-def]
+    """out[k] = distance from node u to member lo + k (coordinates of the members in XM)."""
+    for k in range(size):
+        out[k] = 0.0
+    for d in range(XM.shape[0]):
+        xu = X[u, d]
+        for k in range(size):
+            e = xu - XM[d, lo + k]
+            out[k] += e * e
+    for k in range(size):
+        out[k] = np.sqrt(out[k])
+
+
+@njit(cache=True, inline="always")
+def costs_from(D, X, XM, zin, u, members, lo, hi, out):  # type: ignore[no-untyped-def]
+    """out[k] = cost of the edge from node u to node members[lo + k], for lo + k < hi."""
+    size = hi - lo
+    if size == 1:
+        out[0] = edge_cost(D, X, zin, u, members[lo])
+    elif D.shape[0] > 0:
+        for k in range(size):
+            out[k] = D[u, members[lo + k]]
+    elif u >= X.shape[0]:
+        for k in range(size):
+            out[k] = 0.0
+    else:
+        _euclid_to_cluster(X, XM, u, lo, size, out)
+
+
+@njit(cache=True, inline="always")
+def costs_to(D, X, XM, zin, u, members, lo, hi, out):  # type: ignore[no-untyped-def]
+    """out[k] = cost of the edge from node members[lo + k] to node u, for lo + k < hi."""
+    size = hi - lo
+    if size == 1:
+        out[0] = edge_cost(D, X, zin, members[lo], u)
+    elif D.shape[0] > 0:
+        for k in range(size):
+            out[k] = D[members[lo + k], u]
+    elif u >= X.shape[0] or u == zin:
+        for k in range(size):
+            out[k] = 0.0
+    else:
+        _euclid_to_cluster(X, XM, u, lo, size, out)
 
 
 @njit(cache=True)
@@ -161,42 +211,102 @@ def two_opt_pass(D, X, zin, t, cluster_of, nbr, eps):  # type: ignore[no-untyped
 
 
 @njit(cache=True)
-def best_insertion_move(D, X, zin, t, c, i, members, offsets, nbr, pos, eps):  # type: ignore[no-untyped-def]
+def cheapest_by_coords(X, XM, zin, a, b, members, lo, hi, fa, tb, best):  # type: ignore[no-untyped-def]
+    """First node of members[lo:hi] whose detour a -> v -> b minus the Euclidean edge a -> b is
+    below ``best``: ``(detour, v)``, or ``(best, -1)``; ``fa`` and ``tb`` hold the cluster."""
+    D = np.empty((0, 0))
+    e = edge_cost(D, X, zin, a, b)
+    size = hi - lo
+    if size > 1 and a < X.shape[0] and b < X.shape[0] and b != zin and XM.shape[0] == 3:
+        # one fused loop for the common case: both ends real, 3D
+        ax = X[a, 0]
+        ay = X[a, 1]
+        az = X[a, 2]
+        bx = X[b, 0]
+        by = X[b, 1]
+        bz = X[b, 2]
+        for k in range(size):
+            vx = XM[0, lo + k]
+            vy = XM[1, lo + k]
+            vz = XM[2, lo + k]
+            dx = ax - vx
+            dy = ay - vy
+            dz = az - vz
+            ex = bx - vx
+            ey = by - vy
+            ez = bz - vz
+            fa[k] = np.sqrt(dx * dx + dy * dy + dz * dz) + np.sqrt(ex * ex + ey * ey + ez * ez)
+    else:
+        costs_from(D, X, XM, zin, a, members, lo, hi, fa)
+        costs_to(D, X, XM, zin, b, members, lo, hi, tb)
+        for k in range(size):
+            fa[k] += tb[k]
+    best_v = -1
+    for k in range(size):
+        ins = fa[k] - e
+        if ins < best:
+            best = ins
+            best_v = members[lo + k]
+    return best, best_v
+
+
+@njit(cache=True)
+def cheapest_insertion(D, X, XM, zin, edges, ne, members, lo, hi, fa, tb, best):  # type: ignore[no-untyped-def]
+    """First (edge h, node v of members[lo:hi]) whose detour edges[0, h] -> v -> edges[1, h]
+    minus that edge is below ``best``, edges in order: ``(detour, h, v)`` or ``(best, -1, -1)``.
+    One call scans every candidate edge, so small clusters pay no call per edge."""
+    best_h = -1
+    best_v = -1
+    for h in range(ne):
+        a = edges[0, h]
+        b = edges[1, h]
+        if D.shape[0] > 0:
+            e = D[a, b]
+            for k in range(lo, hi):
+                v = members[k]
+                ins = D[a, v] + D[v, b] - e
+                if ins < best:
+                    best = ins
+                    best_h = h
+                    best_v = v
+        else:
+            best, v = cheapest_by_coords(X, XM, zin, a, b, members, lo, hi, fa, tb, best)
+            if v >= 0:
+                best_h = h
+                best_v = v
+    return best, best_h, best_v
+
+
+@njit(cache=True)
+def best_insertion_move(D, X, XM, zin, t, c, i, members, offsets, nbr, pos, eps, work, edges):  # type: ignore[no-untyped-def]
     """Best gaining GK insertion of cluster c (at t[i]) with its best node: ``(j, v)`` to put
-    node v after t[j], ``(-2, v)`` to re-pick v in place, or ``(-1, -1)``."""
+    node v after t[j], ``(-2, v)`` to re-pick v in place, or ``(-1, -1)``; ``work`` is
+    2 x (largest cluster), ``edges`` 3 x (1 + 2 * neighbours)."""
     m = t.size
     p = t[(i - 1) % m]
     x = t[i]
     q = t[(i + 1) % m]
-    base = edge_cost(D, X, zin, p, q)
-    gain = edge_cost(D, X, zin, p, x) + edge_cost(D, X, zin, x, q) - base
-    best = gain - eps
-    best_j = -1
-    best_v = -1
-    for k in range(offsets[c], offsets[c + 1]):
-        v = members[k]
-        ins = edge_cost(D, X, zin, p, v) + edge_cost(D, X, zin, v, q) - base
-        if ins < best:
-            best = ins
-            best_j = -2
-            best_v = v
+    best = (edge_cost(D, X, zin, p, x) + edge_cost(D, X, zin, x, q)
+            - edge_cost(D, X, zin, p, q) - eps)
+    edges[0, 0] = p
+    edges[1, 0] = q
+    edges[2, 0] = -2
+    ne = 1
     for r in range(nbr.shape[1]):
         jn = pos[nbr[c, r]]
         for shift in range(2):
             j = (jn - shift) % m
             if j == i or j == (i - 1) % m:
                 continue
-            a = t[j]
-            b = t[(j + 1) % m]
-            e = edge_cost(D, X, zin, a, b)
-            for k in range(offsets[c], offsets[c + 1]):
-                v = members[k]
-                ins = edge_cost(D, X, zin, a, v) + edge_cost(D, X, zin, v, b) - e
-                if ins < best:
-                    best = ins
-                    best_j = j
-                    best_v = v
-    return best_j, best_v
+            edges[0, ne] = t[j]
+            edges[1, ne] = t[(j + 1) % m]
+            edges[2, ne] = j
+            ne += 1
+    _, h, v = cheapest_insertion(D, X, XM, zin, edges, ne, members, offsets[c], offsets[c + 1],
+                                 work[0], work[1], best)
+    if h < 0:
+        return -1, -1
+    return edges[2, h], v
 
 
 @njit(cache=True)
@@ -216,7 +326,7 @@ def move_node(t, i, j, v, buf):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True)
-def insertion_pass(D, X, zin, t, members, offsets, cluster_of, nbr, eps):  # type: ignore[no-untyped-def]
+def insertion_pass(D, X, XM, zin, t, members, offsets, cluster_of, nbr, eps):  # type: ignore[no-untyped-def]
     """Move each cluster, with its best node, next to a neighbour cluster or re-pick its node
     in place (GK "insertion"); in place, returns whether any move gained."""
     m = t.size
@@ -225,10 +335,13 @@ def insertion_pass(D, X, zin, t, members, offsets, cluster_of, nbr, eps):  # typ
     improved = False
     buf = np.empty(m, dtype=t.dtype)
     pos = np.empty(cluster_of.max() + 2, dtype=np.int64)
+    work = np.empty((2, np.diff(offsets).max()))
+    edges = np.empty((3, 1 + 2 * nbr.shape[1]), dtype=np.int64)
     _positions(t, cluster_of, pos)
     for c in range(offsets.size - 1):
         i = pos[c]
-        best_j, best_v = best_insertion_move(D, X, zin, t, c, i, members, offsets, nbr, pos, eps)
+        best_j, best_v = best_insertion_move(D, X, XM, zin, t, c, i, members, offsets, nbr, pos,
+                                             eps, work, edges)
         if best_j == -1:
             continue
         improved = True
@@ -325,8 +438,113 @@ def or_opt_pass(D, X, zin, t, cluster_of, nbr, eps, max_len):  # type: ignore[no
 
 
 @njit(cache=True)
-def cluster_optimize(D, X, zin, t, members, offsets, cluster_of):  # type: ignore[no-untyped-def]
-    """Best node of every cluster for the cluster order of ``t`` (GK eq. 3); returns new tour.
+def _relax_euclid(XM, plo, phi, lo, hi, prev, cur, row):  # type: ignore[no-untyped-def]
+    """One layer of :func:`best_path` between two clusters of real nodes with Euclidean cost:
+    cur[v] = min over u of prev[u] + |u v|, row[v] = the first u attaining it (one fused,
+    vectorizable loop per u)."""
+    size = hi - lo
+    for vi in range(size):
+        cur[vi] = np.inf
+        row[vi] = 0
+    three = XM.shape[0] == 3
+    for ui in range(phi - plo):
+        pu = prev[ui]
+        ux = XM[0, plo + ui]
+        uy = XM[1, plo + ui]
+        if three:
+            uz = XM[2, plo + ui]
+            for vi in range(size):
+                dx = ux - XM[0, lo + vi]
+                dy = uy - XM[1, lo + vi]
+                dz = uz - XM[2, lo + vi]
+                val = pu + np.sqrt(dx * dx + dy * dy + dz * dz)
+                better = val < cur[vi]
+                cur[vi] = val if better else cur[vi]
+                row[vi] = ui if better else row[vi]
+        else:
+            for vi in range(size):
+                dx = ux - XM[0, lo + vi]
+                dy = uy - XM[1, lo + vi]
+                val = pu + np.sqrt(dx * dx + dy * dy)
+                better = val < cur[vi]
+                cur[vi] = val if better else cur[vi]
+                row[vi] = ui if better else row[vi]
+
+
+@njit(cache=True)
+def best_path(D, X, XM, zin, t, a, w, left, right, members, offsets, cluster_of, work, par, out):  # type: ignore[no-untyped-def]
+    """Cheapest walk left -> a node of the cluster of each of t[a..a+w-1] (cyclic, that order)
+    -> right: a shortest path through the layered graph (GK eq. 3), O(w s^2) for clusters of s
+    nodes. Writes the nodes to out[:w] and returns the cost; ``work`` is 3 x (largest cluster),
+    ``par`` w x (largest cluster)."""
+    m = t.size
+    prev = work[0]
+    cur = work[1]
+    dist = work[2]
+    c = cluster_of[t[a % m]]
+    lo = offsets[c]
+    hi = offsets[c + 1]
+    costs_from(D, X, XM, zin, left, members, lo, hi, prev)
+    for k in range(1, w):
+        plo = lo
+        phi = hi
+        c = cluster_of[t[(a + k) % m]]
+        lo = offsets[c]
+        hi = offsets[c + 1]
+        size = hi - lo
+        row = par[k]
+        if D.shape[0] > 0:
+            for vi in range(size):
+                v = members[lo + vi]
+                bestv = np.inf
+                bu = 0
+                for ui in range(phi - plo):
+                    val = prev[ui] + D[members[plo + ui], v]
+                    if val < bestv:
+                        bestv = val
+                        bu = ui
+                cur[vi] = bestv
+                row[vi] = bu
+            for vi in range(size):
+                prev[vi] = cur[vi]
+            continue
+        if size > 1 and phi - plo > 1:
+            _relax_euclid(XM, plo, phi, lo, hi, prev, cur, row)
+            for vi in range(size):
+                prev[vi] = cur[vi]
+            continue
+        for vi in range(size):
+            cur[vi] = np.inf
+            row[vi] = 0
+        for ui in range(phi - plo):
+            costs_from(D, X, XM, zin, members[plo + ui], members, lo, hi, dist)
+            pu = prev[ui]
+            for vi in range(size):
+                val = pu + dist[vi]
+                better = val < cur[vi]
+                cur[vi] = val if better else cur[vi]
+                row[vi] = ui if better else row[vi]
+        for vi in range(size):
+            prev[vi] = cur[vi]
+    costs_to(D, X, XM, zin, right, members, lo, hi, dist)
+    total = np.inf
+    idx = 0
+    for vi in range(hi - lo):
+        val = prev[vi] + dist[vi]
+        if val < total:
+            total = val
+            idx = vi
+    for k in range(w - 1, -1, -1):
+        c = cluster_of[t[(a + k) % m]]
+        out[k] = members[offsets[c] + idx]
+        idx = par[k, idx]
+    return total
+
+
+@njit(cache=True)
+def cluster_optimize(D, X, XM, zin, t, members, offsets, cluster_of):  # type: ignore[no-untyped-def]
+    """Best node of every cluster for the cluster order of ``t`` (GK eq. 3); returns the new
+    tour, begun at the smallest cluster.
 
     Shortest cycle through the layered graph, started once from every node of the smallest
     cluster: O(|C_min| * sum |C_k| |C_k+1|).
@@ -343,75 +561,64 @@ def cluster_optimize(D, X, zin, t, members, offsets, cluster_of):  # type: ignor
             pos0 = p
         if size > maxsize:
             maxsize = size
-    order = np.empty(m, dtype=np.int64)
-    for k in range(m):
-        order[k] = cluster_of[t[(pos0 + k) % m]]
-    prev = np.empty(maxsize)
-    cur = np.empty(maxsize)
-    parent = np.empty((m, maxsize), dtype=np.int64)
     out = t.copy()
     best_total = np.inf
-    c0 = order[0]
+    c0 = cluster_of[t[pos0]]
+    work = np.empty((3, maxsize))
+    par = np.empty((max(m - 1, 1), maxsize), dtype=np.int64)
+    path = np.empty(max(m - 1, 1), dtype=np.int64)
     for si in range(offsets[c0], offsets[c0 + 1]):
         s = members[si]
-        prev[0] = 0.0
-        prev_c = -1
-        for k in range(1, m):
-            ck = order[k]
-            for vi in range(offsets[ck + 1] - offsets[ck]):
-                v = members[offsets[ck] + vi]
-                bestv = np.inf
-                bu = 0
-                if k == 1:
-                    bestv = edge_cost(D, X, zin, s, v)
-                else:
-                    for ui in range(offsets[prev_c + 1] - offsets[prev_c]):
-                        u = members[offsets[prev_c] + ui]
-                        val = prev[ui] + edge_cost(D, X, zin, u, v)
-                        if val < bestv:
-                            bestv = val
-                            bu = ui
-                cur[vi] = bestv
-                parent[k, vi] = bu
-            prev_c = ck
-            for vi in range(offsets[ck + 1] - offsets[ck]):
-                prev[vi] = cur[vi]
-        total = np.inf
-        bl = 0
         if m == 1:
             total = edge_cost(D, X, zin, s, s)
         else:
-            for vi in range(offsets[prev_c + 1] - offsets[prev_c]):
-                v = members[offsets[prev_c] + vi]
-                val = prev[vi] + edge_cost(D, X, zin, v, s)
-                if val < total:
-                    total = val
-                    bl = vi
+            total = best_path(D, X, XM, zin, t, pos0 + 1, m - 1, s, s, members, offsets,
+                              cluster_of, work, par, path)
         if total < best_total:
             best_total = total
             out[0] = s
-            idx = bl
-            for k in range(m - 1, 0, -1):
-                ck = order[k]
-                out[k] = members[offsets[ck] + idx]
-                idx = parent[k, idx]
+            out[1:] = path[:m - 1]
     return out
 
 
 @njit(cache=True)
-def local_search(D, X, zin, t, members, offsets, cluster_of, nbr, eps, max_or_len):  # type: ignore[no-untyped-def]
+def window_optimize(D, X, XM, zin, t, a, w, members, offsets, cluster_of, eps, work, par, path):  # type: ignore[no-untyped-def]
+    """Re-pick the nodes of t[a..a+w-1] (cyclic, w <= m - 1) for the cheapest walk between
+    their fixed tour neighbours (CO restricted to a window); in place, returns whether it
+    gained. Buffers as for :func:`best_path`."""
+    m = t.size
+    left = t[(a - 1) % m]
+    right = t[(a + w) % m]
+    before = 0.0
+    u = left
+    for k in range(w):
+        v = t[(a + k) % m]
+        before += edge_cost(D, X, zin, u, v)
+        u = v
+    before += edge_cost(D, X, zin, u, right)
+    total = best_path(D, X, XM, zin, t, a, w, left, right, members, offsets, cluster_of, work,
+                      par, path)
+    if total >= before - eps:
+        return False
+    for k in range(w):
+        t[(a + k) % m] = path[k]
+    return True
+
+
+@njit(cache=True)
+def local_search(D, X, XM, zin, t, members, offsets, cluster_of, nbr, eps, max_or_len):  # type: ignore[no-untyped-def]
     """Apply the neighbourhoods until none improves, CO last; returns the local optimum."""
     t = t.copy()
     while True:
         improved = two_opt_pass(D, X, zin, t, cluster_of, nbr, eps)
-        if insertion_pass(D, X, zin, t, members, offsets, cluster_of, nbr, eps):
+        if insertion_pass(D, X, XM, zin, t, members, offsets, cluster_of, nbr, eps):
             improved = True
         if max_or_len >= 2 and or_opt_pass(D, X, zin, t, cluster_of, nbr, eps, max_or_len):
             improved = True
         if improved:
             continue
         before = sequence_cost(D, X, zin, t)
-        opt = cluster_optimize(D, X, zin, t, members, offsets, cluster_of)
+        opt = cluster_optimize(D, X, XM, zin, t, members, offsets, cluster_of)
         if sequence_cost(D, X, zin, opt) < before - eps:
             t = opt
             continue
@@ -419,11 +626,15 @@ def local_search(D, X, zin, t, members, offsets, cluster_of, nbr, eps, max_or_le
 
 
 @njit(cache=True)
-def ruin_recreate(D, X, zin, t, members, offsets, cluster_of, order, seed_cluster, k, picks):  # type: ignore[no-untyped-def]
+def ruin_recreate(D, X, XM, zin, t, members, offsets, cluster_of, order, seed_cluster, k, picks,  # type: ignore[no-untyped-def]
+                  near):
     """Remove ``seed_cluster`` and its k - 1 nearest clusters (``order[c]``: clusters by distance
-    from c, c first; k <= m - 2), then reinsert them
-    one by one (in the order of ``picks``, a permutation of 0..k-1) at the cheapest edge with
-    their cheapest node; returns the new tour."""
+    from c, c first; k <= m - 2), then reinsert them one by one (in the order of ``picks``, a
+    permutation of 0..k-1) at the cheapest edge with their cheapest node; returns the new tour.
+
+    With ``near`` > 0 only the edges beside the ``near`` nearest clusters still in the tour are
+    tried (O(near s) per insertion instead of O(m s) for clusters of s nodes).
+    """
     m = t.size
     removed = np.empty(k, dtype=np.int64)
     removed[0] = seed_cluster
@@ -433,29 +644,48 @@ def ruin_recreate(D, X, zin, t, members, offsets, cluster_of, order, seed_cluste
     for r in range(k):
         gone[removed[r]] = True
     cur = np.empty(m, dtype=t.dtype)
+    where = np.full(offsets.size - 1, -1, dtype=np.int64)
     n = 0
     for s in range(m):
         if not gone[cluster_of[t[s]]]:
             cur[n] = t[s]
+            where[cluster_of[t[s]]] = n
             n += 1
+    fa = np.empty(np.diff(offsets).max())
+    tb = np.empty_like(fa)
+    edges = np.empty((2, max(m, 2 * near)), dtype=np.int64)
     for r in range(k):
         c = removed[picks[r]]
-        best = np.inf
-        best_j = 0
-        best_v = members[offsets[c]]
-        for j in range(n):
-            a = cur[j]
-            b = cur[(j + 1) % n]
-            e = edge_cost(D, X, zin, a, b)
-            for kk in range(offsets[c], offsets[c + 1]):
-                v = members[kk]
-                ins = edge_cost(D, X, zin, a, v) + edge_cost(D, X, zin, v, b) - e
-                if ins < best:
-                    best = ins
-                    best_j = j
-                    best_v = v
+        nc = 0
+        if near <= 0:
+            for j in range(n):
+                edges[0, j] = j
+            nc = n
+        else:
+            for q in range(1, order.shape[1]):
+                jn = where[order[c, q]]
+                if jn < 0:
+                    continue
+                edges[0, nc] = (jn - 1) % n
+                edges[0, nc + 1] = jn
+                nc += 2
+                if nc == 2 * near:
+                    break
+        for h in range(nc):
+            j = edges[0, h]
+            edges[0, h] = cur[j]
+            edges[1, h] = cur[(j + 1) % n]
+        _, h, best_v = cheapest_insertion(D, X, XM, zin, edges, nc, members, offsets[c],
+                                          offsets[c + 1], fa, tb, np.inf)
+        if h < 0:
+            best_j = 0
+            best_v = members[offsets[c]]
+        else:
+            best_j = where[cluster_of[edges[0, h]]]
         for s in range(n, best_j + 1, -1):
             cur[s] = cur[s - 1]
+            where[cluster_of[cur[s]]] = s
         cur[best_j + 1] = best_v
+        where[c] = best_j + 1
         n += 1
     return cur

@@ -37,7 +37,9 @@ class SolverConfig:
     of the clusters, or a segment move), each polished by local search over ``neighbors``
     candidate clusters and Or-opt segments up to ``max_or_opt_len``; after
     ``stall_generations`` without gain the population restarts (keeping the best if
-    ``keep_best_on_restart``).
+    ``keep_best_on_restart``). On instances with large clusters (viewpoints) the local search
+    runs CO only within ``co_window`` positions of what changed (0: over the whole tour) and a
+    ruined cluster is reinserted only beside its ``ruin_near`` nearest clusters (0: anywhere).
     """
 
     time_limit_s: float = 10.0
@@ -52,6 +54,8 @@ class SolverConfig:
     neighbors: int = 12
     ruin_fraction: float = 0.25
     mutation: str = "ruin"
+    co_window: int = 3
+    ruin_near: int = 12
     max_generations: int | None = None
     target_cost: float | None = None
 
@@ -75,6 +79,10 @@ class SolverConfig:
             raise ValueError(f"mutation must be 'ruin' or 'segment', got {self.mutation!r}")
         if not 0.0 < self.ruin_fraction <= 1.0:
             raise ValueError(f"ruin_fraction must be in (0, 1], got {self.ruin_fraction}")
+        if self.co_window < 0:
+            raise ValueError(f"co_window must be >= 0, got {self.co_window}")
+        if self.ruin_near < 0:
+            raise ValueError(f"ruin_near must be >= 0, got {self.ruin_near}")
         if self.neighbors < 1:
             raise ValueError(f"neighbors must be >= 1, got {self.neighbors}")
         if self.max_generations is not None and self.max_generations < 0:
@@ -97,6 +105,9 @@ class SolveResult:
 #: Mean cluster size above which the search starts from a seed tour (see ``solve``).
 _SEED_CLUSTER_SIZE = 10
 
+#: A population the time limit affords on large clusters: this many local searches per member.
+_SEARCHES_PER_MEMBER = 40.0
+
 #: Above this many node pairs, coordinate clusters are ranked by centroid distance.
 _EXACT_PAIRS = 4.0e6
 
@@ -107,6 +118,7 @@ class _Model:
 
     D: np.ndarray
     X: np.ndarray
+    XM: np.ndarray
     zin: int
     members: np.ndarray
     offsets: np.ndarray
@@ -161,8 +173,18 @@ def _prepare(instance: GtspInstance) -> _Model:
     for k, c in enumerate(clusters):
         cluster_of[c] = k
     eps = 0.5 if instance.integral else 1e-9 * max(scale, 1e-300)
-    return _Model(D=np.ascontiguousarray(D), X=np.ascontiguousarray(X), zin=zin, members=members,
-                  offsets=offsets, cluster_of=cluster_of, dummy=dummy, big=big, eps=eps)
+    X = np.ascontiguousarray(X)
+    return _Model(D=np.ascontiguousarray(D), X=X, XM=_member_coords(X, members), zin=zin,
+                  members=members, offsets=offsets, cluster_of=cluster_of, dummy=dummy, big=big,
+                  eps=eps)
+
+
+def _member_coords(X: np.ndarray, members: np.ndarray) -> np.ndarray:
+    """Coordinates of ``members`` in that order, one row per dimension (zero for dummies)."""
+    XM = np.zeros((X.shape[1], members.size))
+    real = members < X.shape[0]
+    XM[:, real] = X[members[real]].T
+    return XM
 
 
 def _check_reachable(instance: GtspInstance, clusters: list[np.ndarray],
@@ -230,10 +252,10 @@ class _Memetic:
             dirty = np.ones(self.m, dtype=bool)
             for parent in parents:
                 dirty &= changed_clusters(t, parent, mo.cluster_of, self.m)
-            return focused_local_search(mo.D, mo.X, mo.zin, t, mo.members, mo.offsets,
+            return focused_local_search(mo.D, mo.X, mo.XM, mo.zin, t, mo.members, mo.offsets,
                                         mo.cluster_of, self.nbr, mo.eps,
-                                        self.config.max_or_opt_len, dirty)
-        return local_search(mo.D, mo.X, mo.zin, t, mo.members, mo.offsets, mo.cluster_of,
+                                        self.config.max_or_opt_len, dirty, self.config.co_window)
+        return local_search(mo.D, mo.X, mo.XM, mo.zin, t, mo.members, mo.offsets, mo.cluster_of,
                             self.nbr, mo.eps, self.config.max_or_opt_len)
 
     def seed_tour(self) -> np.ndarray:
@@ -256,9 +278,10 @@ class _Memetic:
             reps[c] = nodes[int(np.argmin(score))]
         singles = np.arange(self.m + 1, dtype=np.int64)
         t = reps[self.rng.permutation(self.m)]
-        t = local_search(mo.D, mo.X, mo.zin, t, reps, singles, mo.cluster_of, self.nbr, mo.eps,
-                         self.config.max_or_opt_len)
-        return cluster_optimize(mo.D, mo.X, mo.zin, t, mo.members, mo.offsets, mo.cluster_of)
+        t = local_search(mo.D, mo.X, _member_coords(mo.X, reps), mo.zin, t, reps, singles,
+                         mo.cluster_of, self.nbr, mo.eps, self.config.max_or_opt_len)
+        return cluster_optimize(mo.D, mo.X, mo.XM, mo.zin, t, mo.members, mo.offsets,
+                                mo.cluster_of)
 
     def random_tour(self) -> np.ndarray:
         mo = self.model
@@ -309,8 +332,9 @@ class _Memetic:
         k = min(int(self.rng.integers(3, hi + 1)), self.m - 2)
         seed = int(self.rng.integers(0, self.m))
         picks = self.rng.permutation(k)
-        return ruin_recreate(mo.D, mo.X, mo.zin, p, mo.members, mo.offsets, mo.cluster_of,
-                             self.order, seed, k, picks)
+        return ruin_recreate(mo.D, mo.X, mo.XM, mo.zin, p, mo.members, mo.offsets, mo.cluster_of,
+                             self.order, seed, k, picks,
+                             self.config.ruin_near if self.focused else 0)
 
     def select(self, costs: np.ndarray) -> int:
         cand = self.rng.integers(0, costs.size, size=self.config.tournament_size)
@@ -355,9 +379,9 @@ def solve(instance: GtspInstance, config: SolverConfig | None = None) -> SolveRe
     restarts = 0
     pop_size = cfg.population_size
     if cfg.max_generations is None and grow_from_seed:
-        # a population the time limit can afford: about 40 local searches per member
         t_ls = max(trace[0][0] - (t_ls - t0), 1e-6)
-        pop_size = int(np.clip(cfg.time_limit_s / (40.0 * t_ls), 4, cfg.population_size))
+        pop_size = int(np.clip(cfg.time_limit_s / (_SEARCHES_PER_MEMBER * t_ls), 4,
+                               cfg.population_size))
     n_elite = max(1, round(cfg.elite_fraction * pop_size))
 
     def out_of_budget() -> bool:
@@ -420,7 +444,8 @@ def solve(instance: GtspInstance, config: SolverConfig | None = None) -> SolveRe
 
 
 def warm_up() -> None:
-    """Compile (or load from cache) the numba kernels on a tiny instance."""
+    """Compile (or load from cache) the numba kernels on tiny instances: a matrix, coordinates,
+    and 3D clusters large enough for the don't-look-bit search, with a fixed start."""
     rng = np.random.default_rng(0)
     pts = rng.random((16, 2))
     clusters = tuple(np.arange(2 * k, 2 * k + 2) for k in range(8))
@@ -428,3 +453,8 @@ def warm_up() -> None:
     cfg = SolverConfig(max_generations=2, population_size=4)
     solve(GtspInstance(clusters=clusters, coords=pts), cfg)
     solve(GtspInstance(clusters=clusters, cost_matrix=matrix, integral=True), cfg)
+    views = rng.random((6 * _SEED_CLUSTER_SIZE * 2 + 1, 3))
+    big = tuple(np.arange(2 * _SEED_CLUSTER_SIZE * k, 2 * _SEED_CLUSTER_SIZE * (k + 1))
+                for k in range(6))
+    solve(GtspInstance(clusters=(*big, np.array([views.shape[0] - 1])), coords=views,
+                       start=views.shape[0] - 1), cfg)
