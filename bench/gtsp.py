@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import csv
 import json
+import os
 import statistics
 import sys
 import time
@@ -80,35 +81,50 @@ def viewpoint_instance_like(m: int, size: int, seed: int) -> GtspInstance:
                         start=m * size, name=f"vp{m}x{size}")
 
 
+def time_to_reach(trace: tuple[tuple[float, float], ...], cost: float) -> float | None:
+    """Seconds until the run's best cost first came within 1e-9 (relative) of ``cost``."""
+    return next((t for t, c in trace if c <= cost * (1.0 + 1e-9)), None)
+
+
 def run_viewpoints(args: argparse.Namespace) -> int:
-    """Viewpoint-sized instances: 1 s runs against the best of ``--long-runs`` long runs."""
+    """Viewpoint-sized instances: short runs against the best of ``--long-runs`` long runs."""
     rows = []
+    references = []
     print(f"viewpoint instances: {args.limit:g} s runs vs best of {args.long_runs} runs of "
-          f"{args.long_limit:g} s")
+          f"{args.long_limit:g} s; load average {os.getloadavg()}")
     print(f"{'instance':12s} {'reference':>10s} {'seed':>4s} {'cost':>10s} {'gap%':>7s} "
-          f"{'ttb_s':>6s}")
+          f"{'ttb_s':>6s} {'to_ref_s':>8s}")
     for spec in args.viewpoint_sizes.split(","):
         m, size = (int(v) for v in spec.split("x"))
         instance = viewpoint_instance_like(m, size, seed=m * 1000 + size)
-        ref = min(solve(instance, SolverConfig(time_limit_s=args.long_limit, seed=100 + s)).cost
-                  for s in range(args.long_runs))
+        long_costs = [solve(instance, SolverConfig(time_limit_s=args.long_limit,
+                                                   seed=100 + s)).cost
+                      for s in range(args.long_runs)]
+        ref = min(long_costs)
+        references.append({"instance": instance.name, "reference": ref,
+                           "long_run_costs": long_costs, "load_avg": os.getloadavg()})
         for seed in range(args.seeds):
             res = solve(instance, SolverConfig(time_limit_s=args.limit, seed=seed))
             gap = 100.0 * (res.cost / ref - 1.0)
+            to_ref = time_to_reach(res.trace, ref)
             rows.append({"instance": instance.name, "m": m, "cluster_size": size, "seed": seed,
                          "reference": ref, "cost": res.cost, "gap_pct": gap,
-                         "time_to_best_s": res.time_to_best_s, "seconds": res.seconds})
+                         "time_to_best_s": res.time_to_best_s, "time_to_reference_s": to_ref,
+                         "seconds": res.seconds, "generations": res.generations,
+                         "load_avg": os.getloadavg()})
             print(f"{instance.name:12s} {ref:10.3f} {seed:4d} {res.cost:10.3f} {gap:7.3f} "
-                  f"{res.time_to_best_s:6.2f}", flush=True)
+                  f"{res.time_to_best_s:6.2f} "
+                  f"{'-' if to_ref is None else f'{to_ref:.2f}':>8s}", flush=True)
     summary = {"limit_s": args.limit, "long_runs": args.long_runs,
                "long_limit_s": args.long_limit,
                "mean_gap_pct": statistics.fmean(r["gap_pct"] for r in rows),
                "runs_at_reference": sum(1 for r in rows if r["gap_pct"] <= 1e-9),
-               "runs": len(rows)}
+               "runs": len(rows), "load_avg_end": os.getloadavg()}
     print(json.dumps(summary, indent=2))
     out = ROOT / "bench" / "results" / f"{args.name}.json"
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps({"summary": summary, "runs": rows}, indent=2) + "\n")
+    out.write_text(json.dumps({"summary": summary, "references": references, "runs": rows},
+                              indent=2) + "\n")
     return 0
 
 
@@ -168,7 +184,7 @@ def main() -> int:
             row = {"instance": name, "n": n, "m": instance.n_clusters, "seed": seed,
                    "best_known": bk, "cost": res.cost, "gap_pct": 100.0 * (res.cost / bk - 1.0),
                    "time_to_best_s": res.time_to_best_s, "seconds": res.seconds,
-                   "generations": res.generations}
+                   "generations": res.generations, "load_avg": os.getloadavg()}
             line = (f"{name:12s} {bk:9.0f} {res.cost:9.0f} {row['gap_pct']:7.3f} "
                     f"{res.time_to_best_s:6.2f}")
             if args.peer:
