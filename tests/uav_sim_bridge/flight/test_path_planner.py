@@ -78,3 +78,14 @@ def test_disconnected_space_has_no_path() -> None:
     planner = PathPlanner(OccupancyGrid(blocked, [0.0, 0.0, 0.0], 0.2))
     with pytest.raises(PlanningError, match="no collision-free path"):
         planner.plan([1.0, 1.0, 1.0], [5.0, 1.0, 1.0])
+
+
+def test_open_space_gets_one_node_per_wide_block() -> None:
+    blocked = np.zeros((40, 40, 40), dtype=bool)
+    for axis in range(3):
+        blocked[(slice(None),) * axis + (0,)] = blocked[(slice(None),) * axis + (-1,)] = True
+    planner = PathPlanner(OccupancyGrid(blocked, [0.0, 0.0, 0.0], 0.2))
+    # Blocks of 4 cells; the 3 x 3 x 3 blocks of 8 cells clear of the walls get one node each.
+    assert len(planner.nodes_m) == 10**3 - 27 * 8 + 27
+    cost = planner.pairwise_lengths([[1.0, 1.0, 1.0], [7.0, 7.0, 7.0], [1.0, 7.0, 1.0]])
+    assert cost[0, 1] == pytest.approx(np.sqrt(3 * 36.0))

@@ -1,8 +1,9 @@
 """Collision-free paths through the occupancy grid: a clearance-seeking roadmap plus string pulling.
 
 The roadmap keeps one node per coarse block of free cells (the cell farthest from any
-obstacle, so nodes sit in the middle of corridors and doors) and links nodes that see each
-other within a radius. A leg between two points is the straight segment where it is free;
+obstacle, so nodes sit in the middle of corridors and doors), one per wholly free block twice
+as wide in open space, and links nodes that see each other within a radius (wider between
+open-space nodes). A leg between two points is the straight segment where it is free;
 otherwise Dijkstra runs from the roadmap nodes the leg's canonical end (the lexicographically
 smaller point) sees, to those the other end sees, and the node chain is string-pulled greedily
 from that end (any-angle, like theta*'s result). The pull of a chain depends only on its
@@ -282,29 +283,50 @@ class PathPlanner:
     def __init__(self, grid: OccupancyGrid, config: PlannerConfig | None = None) -> None:
         self.grid = grid
         self.config = config or PlannerConfig()
-        self.nodes_m = self._sample_nodes()
+        self.nodes_m, self._radius_m = self._sample_nodes()
         self._tree = cKDTree(self.nodes_m)
         self._indptr, self._indices, self._weights = self._node_edges()
 
-    def _sample_nodes(self) -> npt.NDArray[np.float64]:
-        free = np.argwhere(~self.grid.blocked)
+    def _sample_nodes(self) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+        """One node per block of free cells (its clearest cell); a wholly free block twice as wide gets one node.
+
+        Returns the nodes and each node's link radius (twice the connect radius for the wide blocks).
+        """
+        blocked = self.grid.blocked
+        free = np.argwhere(~blocked)
         if len(free) == 0:
             raise PlanningError("the occupancy grid has no free cell: nothing to fly through")
         block = max(1, round(self.config.roadmap_spacing_m / self.grid.resolution_m))
-        coarse = free // block
-        key = np.ravel_multi_index(coarse.T, tuple(coarse.max(axis=0) + 1))
+        wide = 2 * block
+        padded_shape = -(-np.asarray(blocked.shape) // wide) * wide
+        padded = np.ones(tuple(padded_shape), dtype=bool)
+        padded[: blocked.shape[0], : blocked.shape[1], : blocked.shape[2]] = blocked
+        sx, sy, sz = padded_shape // wide
+        open_wide = ~padded.reshape(sx, wide, sy, wide, sz, wide).any(axis=(1, 3, 5))
+        w = free // wide
+        in_open = open_wide[w[:, 0], w[:, 1], w[:, 2]]
+        fine = free // block
+        key = np.where(
+            in_open,
+            np.ravel_multi_index(w.T, (sx, sy, sz)),
+            sx * sy * sz + np.ravel_multi_index(fine.T, tuple(fine.max(axis=0) + 1)),
+        )
         if self.grid.distance_m is not None:
             score = self.grid.distance_m[free[:, 0], free[:, 1], free[:, 2]]
         else:
             score = np.zeros(len(free), dtype=np.float32)
         order = np.lexsort((-score, key))
         _, first = np.unique(key[order], return_index=True)
-        return self.grid.center_of(free[order[first]])
+        chosen = order[first]
+        radius = np.where(in_open[chosen], 2.0, 1.0) * self.config.connect_radius_m
+        return self.grid.center_of(free[chosen]), radius
 
     def _node_edges(self) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.int64], npt.NDArray[np.float64]]:
         """Roadmap adjacency as CSR (both directions, neighbours in index order)."""
-        pairs = self._tree.query_pairs(self.config.connect_radius_m, output_type="ndarray").astype(np.int64)
+        pairs = self._tree.query_pairs(2.0 * self.config.connect_radius_m, output_type="ndarray").astype(np.int64)
         pairs = pairs.reshape(-1, 2)
+        reach = 0.5 * (self._radius_m[pairs[:, 0]] + self._radius_m[pairs[:, 1]])
+        pairs = pairs[np.linalg.norm(self.nodes_m[pairs[:, 0]] - self.nodes_m[pairs[:, 1]], axis=1) <= reach]
         pairs = pairs[self.grid.segments_free(self.nodes_m[pairs[:, 0]], self.nodes_m[pairs[:, 1]])]
         a = np.concatenate([pairs[:, 0], pairs[:, 1]])
         b = np.concatenate([pairs[:, 1], pairs[:, 0]])
@@ -318,10 +340,12 @@ class PathPlanner:
     def _attachments(
         self, points_m: npt.NDArray[np.float64]
     ) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.int64], npt.NDArray[np.float64]]:
-        """Per point, the roadmap nodes it sees within the connect radius (CSR, node order) and their distances."""
-        neighbours = self._tree.query_ball_point(points_m, self.config.connect_radius_m)
+        """Per point, the roadmap nodes it sees within their link radius (CSR, node order) and their distances."""
+        neighbours = self._tree.query_ball_point(points_m, 2.0 * self.config.connect_radius_m)
         qi = np.repeat(np.arange(len(points_m)), [len(x) for x in neighbours])
         ni = np.fromiter((j for x in neighbours for j in x), dtype=np.int64, count=len(qi))
+        near = np.linalg.norm(points_m[qi] - self.nodes_m[ni], axis=1) <= self._radius_m[ni]
+        qi, ni = qi[near], ni[near]
         ok = self.grid.segments_free(points_m[qi], self.nodes_m[ni]) if len(qi) else np.zeros(0, dtype=bool)
         qi, ni = qi[ok], ni[ok]
         order = np.lexsort((ni, qi))
