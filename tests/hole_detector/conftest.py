@@ -40,3 +40,9 @@ def plate() -> np.ndarray:
     """A 0.6 m square plate without holes, (N, 3)."""
     xy = jittered_grid(0.6, SPACING_M, 0.15, 3)
     return np.column_stack([xy, np.zeros(len(xy))])
+
+
+@pytest.fixture
+def make_grid() -> Callable[..., np.ndarray]:
+    """Builder of :func:`jittered_grid` point sets (spacing in metres)."""
+    return jittered_grid

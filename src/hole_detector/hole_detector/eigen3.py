@@ -7,7 +7,7 @@ import math
 import numba as nb
 import numpy as np
 
-__all__ = ["sym3_eigenvalues", "sym3_eigenvalues_batch", "sym3_eigenvector"]
+__all__ = ["pca_normal", "sym3_eigenvalues", "sym3_eigenvalues_batch", "sym3_eigenvector", "weighted_moments"]
 
 
 @nb.njit(cache=True, inline="always")
@@ -75,6 +75,75 @@ def sym3_eigenvector(
         s = 1.0 / math.sqrt(n2)
         return c2x * s, c2y * s, c2z * s
     return 0.0, 0.0, 1.0
+
+
+@nb.njit(cache=True, inline="always")
+def weighted_moments(
+    points: np.ndarray, i: int, indices: np.ndarray, lo: int, hi: int, inv_sigma2: float, self_weight: float
+) -> tuple[float, float, float, float, float, float, float, float, float, float]:
+    """Total weight, mean and covariance (about the mean) of indices[lo:hi] relative to point i.
+
+    Each neighbour q weighs exp(-|q - p|^2 inv_sigma2) (eq. 3.6; 1 when ``inv_sigma2`` is 0);
+    point i itself adds ``self_weight`` at the origin. Returns (w, mx, my, mz, c00, c01, c02,
+    c11, c12, c22); all zeros when the total weight is 0.
+    """
+    wsum = self_weight
+    sx = sy = sz = 0.0
+    sxx = sxy = sxz = syy = syz = szz = 0.0
+    for t in range(lo, hi):
+        j = indices[t]
+        dx = points[j, 0] - points[i, 0]
+        dy = points[j, 1] - points[i, 1]
+        dz = points[j, 2] - points[i, 2]
+        w = math.exp(-(dx * dx + dy * dy + dz * dz) * inv_sigma2) if inv_sigma2 > 0.0 else 1.0
+        wsum += w
+        sx += w * dx
+        sy += w * dy
+        sz += w * dz
+        sxx += w * dx * dx
+        sxy += w * dx * dy
+        sxz += w * dx * dz
+        syy += w * dy * dy
+        syz += w * dy * dz
+        szz += w * dz * dz
+    if wsum <= 0.0:
+        return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    mx = sx / wsum
+    my = sy / wsum
+    mz = sz / wsum
+    return (
+        wsum,
+        mx,
+        my,
+        mz,
+        sxx / wsum - mx * mx,
+        sxy / wsum - mx * my,
+        sxz / wsum - mx * mz,
+        syy / wsum - my * my,
+        syz / wsum - my * mz,
+        szz / wsum - mz * mz,
+    )
+
+
+@nb.njit(cache=True, inline="always")
+def pca_normal(points: np.ndarray, i: int, indices: np.ndarray, lo: int, hi: int) -> tuple[float, float, float]:
+    """Unit normal (smallest-eigenvalue eigenvector of the covariance) of point i and indices[lo:hi].
+
+    Coordinates are taken relative to point i and the covariance is scaled to unit trace, so
+    clouds far from the origin keep their precision.
+    """
+    _, _, _, _, c00, c01, c02, c11, c12, c22 = weighted_moments(points, i, indices, lo, hi, 0.0, 1.0)
+    scale = c00 + c11 + c22
+    if scale > 0.0:
+        inv = 1.0 / scale
+        c00 *= inv
+        c01 *= inv
+        c02 *= inv
+        c11 *= inv
+        c12 *= inv
+        c22 *= inv
+    _, _, l2 = sym3_eigenvalues(c00, c01, c02, c11, c12, c22)
+    return sym3_eigenvector(c00, c01, c02, c11, c12, c22, l2)
 
 
 @nb.njit(cache=True)

@@ -9,7 +9,7 @@ import numba as nb
 import numpy as np
 
 from hole_detector.angle_criterion import angular_gap
-from hole_detector.eigen3 import sym3_eigenvalues, sym3_eigenvector
+from hole_detector.eigen3 import pca_normal, sym3_eigenvalues, weighted_moments
 from hole_detector.neighbourhood import Neighbourhood
 
 __all__ = ["LocalGeometry", "compute_local_geometry"]
@@ -117,52 +117,14 @@ def _point_geometry(
         gap[i] = 2.0 * math.pi
         return
     # PCA of N_p U {p}, in coordinates relative to p for accuracy.
-    sx = 0.0
-    sy = 0.0
-    sz = 0.0
-    sxx = 0.0
-    sxy = 0.0
-    sxz = 0.0
-    syy = 0.0
-    syz = 0.0
-    szz = 0.0
+    nx, ny, nz = pca_normal(points, i, indices, lo, hi)
     rsum = 0.0
     for t in range(lo, hi):
         j = indices[t]
         dx = points[j, 0] - px
         dy = points[j, 1] - py
         dz = points[j, 2] - pz
-        sx += dx
-        sy += dy
-        sz += dz
-        sxx += dx * dx
-        sxy += dx * dy
-        sxz += dx * dz
-        syy += dy * dy
-        syz += dy * dz
-        szz += dz * dz
         rsum += math.sqrt(dx * dx + dy * dy + dz * dz)
-    cnt = m + 1.0
-    mx = sx / cnt
-    my = sy / cnt
-    mz = sz / cnt
-    c00 = sxx / cnt - mx * mx
-    c01 = sxy / cnt - mx * my
-    c02 = sxz / cnt - mx * mz
-    c11 = syy / cnt - my * my
-    c12 = syz / cnt - my * mz
-    c22 = szz / cnt - mz * mz
-    scale = c00 + c11 + c22
-    if scale > 0.0:
-        inv = 1.0 / scale
-        c00 *= inv
-        c01 *= inv
-        c02 *= inv
-        c11 *= inv
-        c12 *= inv
-        c22 *= inv
-    _, _, l2 = sym3_eigenvalues(c00, c01, c02, c11, c12, c22)
-    nx, ny, nz = sym3_eigenvector(c00, c01, c02, c11, c12, c22, l2)
     normals[i, 0] = nx
     normals[i, 1] = ny
     normals[i, 2] = nz
@@ -171,48 +133,13 @@ def _point_geometry(
     # Gaussian-weighted mean mu_p (eq. 3.5-3.6, sigma = factor r_p) and covariance about it (eq. 3.7).
     sigma = sigma_factor * r
     inv_s2 = 1.0 / (sigma * sigma) if sigma > 0.0 else 0.0
-    wsum = 0.0
-    wx = 0.0
-    wy = 0.0
-    wz = 0.0
-    wxx = 0.0
-    wxy = 0.0
-    wxz = 0.0
-    wyy = 0.0
-    wyz = 0.0
-    wzz = 0.0
-    for t in range(lo, hi):
-        j = indices[t]
-        dx = points[j, 0] - px
-        dy = points[j, 1] - py
-        dz = points[j, 2] - pz
-        w = math.exp(-(dx * dx + dy * dy + dz * dz) * inv_s2)
-        wsum += w
-        wx += w * dx
-        wy += w * dy
-        wz += w * dz
-        wxx += w * dx * dx
-        wxy += w * dx * dy
-        wxz += w * dx * dz
-        wyy += w * dy * dy
-        wyz += w * dy * dz
-        wzz += w * dz * dz
+    wsum, ax, ay, az, e00, e01, e02, e11, e12, e22 = weighted_moments(points, i, indices, lo, hi, inv_s2, 0.0)
     if wsum > 0.0:
-        ax = wx / wsum
-        ay = wy / wsum
-        az = wz / wsum
         along = ax * nx + ay * ny + az * nz
         offset[i, 0] = ax - along * nx
         offset[i, 1] = ay - along * ny
         offset[i, 2] = az - along * nz
-        e0, e1, e2 = sym3_eigenvalues(
-            wxx / wsum - ax * ax,
-            wxy / wsum - ax * ay,
-            wxz / wsum - ax * az,
-            wyy / wsum - ay * ay,
-            wyz / wsum - ay * az,
-            wzz / wsum - az * az,
-        )
+        e0, e1, e2 = sym3_eigenvalues(e00, e01, e02, e11, e12, e22)
         eig[i, 0] = e0
         eig[i, 1] = e1
         eig[i, 2] = e2

@@ -20,6 +20,7 @@ from hole_detector.config import DetectorConfig, ResolvedScale
 from hole_detector.errors import DetectorError
 from hole_detector.local_geometry import LocalGeometry, compute_local_geometry
 from hole_detector.neighbourhood import build_neighbourhood, knn_query
+from hole_detector.sheet_separation import separate_sheets
 from hole_detector.spanning_graph import minimum_spanning_graph
 
 __all__ = ["Hole", "HoleSet", "StageReporter", "detect_holes"]
@@ -118,6 +119,15 @@ def detect_holes(
             knn=knn,
         )
         scale = _resolve_scale(cfg, nbr.spacing_m, nbr.epsilon_m)
+        sheet_edges = 0
+        if cfg.sheet_normal_neighbours:
+            nbr, sheet_edges = separate_sheets(
+                xyz,
+                nbr,
+                normal_neighbours=cfg.sheet_normal_neighbours,
+                parallel_cosine=cfg.sheet_parallel_cosine,
+                offset_fraction=cfg.sheet_offset_fraction,
+            )
     with stage("probability"):
         geometry = compute_local_geometry(xyz, nbr, cfg.gaussian_sigma_factor)
         probs = boundary_probabilities(geometry, (cfg.weight_angle, cfg.weight_halfdisc, cfg.weight_shape))
@@ -165,6 +175,7 @@ def detect_holes(
         min_hole_radius_m=scale.min_hole_radius_m,
         min_hole_radius_derived=scale.min_hole_radius_derived,
         bridge_radius_m=cfg.bridge_spacing_factor * scale.spacing_m,
+        sheet_edges_removed=sheet_edges,
         mean_edge_length_m=graph.mean_edge_length_m,
         min_loop_edges=graph.min_loop_edges,
         coherence_iterations=coherence.iterations,
