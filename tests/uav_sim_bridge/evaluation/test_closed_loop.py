@@ -15,7 +15,11 @@ from .conftest import hole_loop, hover_recording, in_hole
 
 
 class FakeGraph:
-    """Detects the hole while the published cloud has less than 90% of it; each flight fills more."""
+    """Detects the hole while the published cloud holds less than 60% of its 2 cm voxels; each flight fills more.
+
+    A full flight gives about 70%: the scans are thinned on a grid of their own, then merged at
+    the cloud's spacing on the cloud's grid, and two thinned points can share a merge voxel.
+    """
 
     def __init__(self, truth_m: np.ndarray, fills: list[float], *, plannable: bool = True) -> None:
         self.truth_m = truth_m
@@ -31,11 +35,11 @@ class FakeGraph:
 
     def wait_holes(self, timeout_s: float) -> list[tuple[int, np.ndarray]]:
         inside = int(in_hole(self.cloud).sum())
-        return [(0, hole_loop())] if inside < 0.85 * len(voxel_thin(self.truth_m, 0.02)) else []
+        return [(0, hole_loop())] if inside < 0.6 * len(voxel_thin(self.truth_m, 0.02)) else []
 
     def wait_plan(self, timeout_s: float) -> PlanSummary:
         n = 1 if self.plannable else 0
-        return PlanSummary(n, 4 * n, np.zeros((n, 3)))
+        return PlanSummary(n, 4 * n, np.zeros((n, 3)), frozenset({0}) if self.plannable else frozenset())
 
     def fly(self, record_path: Path, timeout_s: float) -> Path:
         fill = self.fills[self.flights]
@@ -63,6 +67,10 @@ def test_loop_refills_until_the_hole_is_gone(tmp_path: Path, wall) -> None:
     assert graph.published[1] == tmp_path / "round_1" / "merged.ply"
     assert report["rounds"][1]["holes_filled"] == 1 and report["rounds"][0]["holes_filled"] == 0
     assert report["rounds"][0]["scans"] == 6
+    losses = report["rounds"][0]["loss_attribution"]
+    assert losses["lost_area_m2"] == pytest.approx(0.5 * 1e-4 * len(wall.truth_m), rel=0.15)
+    assert max(losses["lost_m2"], key=losses["lost_m2"].get) == "sparse"
+    assert report["truth"]["loss_attribution"]["lost_area_m2"] < 0.03 * losses["lost_area_m2"]
 
 
 def test_loop_stops_when_nothing_is_plannable(tmp_path: Path, wall) -> None:

@@ -12,6 +12,7 @@ from holefill.progress import Progress
 
 from uav_sim_bridge.evaluation.evaluator import Evaluation, EvaluationConfig, evaluate_recording
 from uav_sim_bridge.evaluation.holes_io import detect_loops, read_holes_json
+from uav_sim_bridge.evaluation.loss_attribution import SensorReach
 from uav_sim_bridge.evaluation.recording import (
     GROUND_TRUTH_TOPIC,
     LIDAR_TOPIC,
@@ -19,7 +20,7 @@ from uav_sim_bridge.evaluation.recording import (
     read_recording,
 )
 from uav_sim_bridge.evaluation.report import write_html, write_json, write_png
-from uav_sim_bridge.evaluation.truth_io import load_truth, truth_scorer
+from uav_sim_bridge.evaluation.truth_io import load_raycaster, load_truth, truth_scorer
 
 __all__ = ["EvaluateCommand", "summary_lines"]
 
@@ -43,6 +44,9 @@ def summary_lines(evaluation: Evaluation) -> list[str]:
             f"truth: {t.filled_area_m2:.3f} of {t.reachable_area_m2:.3f} m^2 reachable unseen surface filled "
             f"({100 * t.fill_fraction:.1f}%)"
         )
+    if evaluation.losses is not None:
+        lost = ", ".join(f"{k} {v:.2f}" for k, v in evaluation.losses.lost_m2.items() if v >= 0.005)
+        lines.append(f"unfilled reachable area by cause (m^2): {lost or 'none'}")
     if evaluation.remaining_loops is not None:
         lines.append(f"re-detection on the merged cloud: {len(evaluation.remaining_loops)} holes remain")
     lines += [f"issue: {i}" for i in evaluation.issues]
@@ -57,6 +61,11 @@ class EvaluateCommand:
         parser.add_argument("--cloud", type=Path, required=True, help="the original cloud the flight was planned on")
         parser.add_argument("--holes", type=Path, help="holes.json of the holes to measure (default: detect on --cloud)")
         parser.add_argument("--truth", type=Path, help="truth.npz of `holefill scene` (or its folder)")
+        parser.add_argument("--mesh", type=Path, help="building mesh for the loss attribution's occlusion and sensor-reach "
+                            "checks (default: mesh.ply beside the truth)")
+        parser.add_argument("--areas", type=Path, help="areas.json of the flown plan: which holes got viewpoints "
+                            "(default: every hole did)")
+        parser.add_argument("--lidar-range-m", type=float, default=4.0, help="the flight LiDAR's range (loss attribution)")
         parser.add_argument("-o", "--output", type=Path, required=True, help="report.json to write")
         parser.add_argument("--png", action="store_true", help="also write an overview picture next to the report")
         parser.add_argument("--html", action="store_true", help="also write a self-contained 3D view next to the report")
@@ -92,8 +101,22 @@ class EvaluateCommand:
             with progress.stage("detect holes on the original cloud"):
                 holes = detect_loops(cloud, args.detector_set)
         detector = None if args.no_redetect else (lambda pts: detect_loops(pts, args.detector_set))
+        raycaster = None
+        if truth is not None:
+            mesh = args.mesh or (args.truth if args.truth.is_dir() else args.truth.parent) / "mesh.ply"
+            if args.mesh is not None or mesh.is_file():
+                raycaster = load_raycaster(mesh)
+        planned = None
+        if args.areas is not None:
+            from scan_area_planner.areas_json import read_areas
+
+            ids = {c.hole_id for c in read_areas(args.areas).clusters}
+            planned = [hole_id in ids for hole_id, _ in holes]
         with progress.stage("evaluate"):
-            evaluation = evaluate_recording(recording, cloud, holes, config, truth=truth, detector=detector)
+            evaluation = evaluate_recording(
+                recording, cloud, holes, config, truth=truth, detector=detector, planned=planned,
+                reach=SensorReach(max_range_m=args.lidar_range_m), raycaster=raycaster,
+            )
         report = evaluation.to_dict(config)
         if args.truth is not None and evaluation.remaining_loops is not None:
             report["redetect"]["truth_scores"] = truth_scorer(args.truth)(evaluation.remaining_loops)

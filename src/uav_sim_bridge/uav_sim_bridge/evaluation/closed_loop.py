@@ -12,7 +12,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Protocol
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 import numpy.typing as npt
@@ -21,20 +21,24 @@ from holefill.cloud_io import write_ply
 from uav_sim_bridge.evaluation.coverage import TruthCoverage, TruthSamples, truth_coverage
 from uav_sim_bridge.evaluation.errors import EvaluationError
 from uav_sim_bridge.evaluation.evaluator import DetectedLoop, Evaluation, EvaluationConfig, evaluate_recording
+from uav_sim_bridge.evaluation.loss_attribution import LossAttribution, SensorReach, attribute_losses
 from uav_sim_bridge.evaluation.recording import read_recording
 from uav_sim_bridge.evaluation.report import SceneLayers
+
+if TYPE_CHECKING:
+    from uav_sim_bridge.raycast import MeshRaycaster
 
 __all__ = ["GraphDriver", "LoopConfig", "LoopResult", "PlanSummary", "RoundResult", "run_closed_loop"]
 
 
 @dataclass(frozen=True)
 class PlanSummary:
-    """What the planner and the solver produced for one round."""
+    """What the planner and the solver produced for one round; ``planned_holes``: the hole ids that got a cluster."""
 
     clusters: int
     viewpoints: int
     waypoints_m: npt.NDArray[np.float64]
-    infeasible_holes: int = 0
+    planned_holes: frozenset[int] = frozenset()
 
 
 class GraphDriver(Protocol):
@@ -55,13 +59,15 @@ class GraphDriver(Protocol):
 
 @dataclass(frozen=True)
 class LoopConfig:
-    """Rounds and time limits of the loop, and the evaluation it runs after each flight."""
+    """Rounds and time limits of the loop, the evaluation it runs after each flight, and the
+    flight LiDAR's reach for the loss attribution."""
 
     max_rounds: int = 3
     detect_timeout_s: float = 600.0
     plan_timeout_s: float = 600.0
     flight_timeout_s: float = 600.0
     evaluation: EvaluationConfig = field(default_factory=EvaluationConfig)
+    reach: SensorReach = field(default_factory=SensorReach)
 
     def __post_init__(self) -> None:
         if self.max_rounds < 1:
@@ -83,6 +89,7 @@ class RoundResult:
     stop_reason: str | None
     timings_s: dict[str, float]
     detection: dict[str, Any] | None = None
+    losses: LossAttribution | None = None
 
     def to_dict(self) -> dict[str, Any]:
         """The round's entry of ``report.json``."""
@@ -114,6 +121,9 @@ class RoundResult:
             row["truth_filled_area_m2"] = self.truth.filled_area_m2
         if self.detection is not None:
             row["detection"] = self.detection
+        if self.losses is not None:
+            summary = self.losses.to_dict()
+            row["loss_attribution"] = {k: summary[k] for k in ("lost_area_m2", "lost_m2", "lost_fraction_of_reachable")}
         if self.stop_reason is not None:
             row["stop_reason"] = self.stop_reason
         return row
@@ -129,6 +139,7 @@ class LoopResult:
     truth: TruthCoverage | None
     final_cloud: Path
     stop_reason: str
+    losses: LossAttribution | None = None
 
     @property
     def failed(self) -> bool:
@@ -162,6 +173,8 @@ class LoopResult:
                     for h in self.truth.holes
                 ],
             }
+            if self.losses is not None:
+                report["truth"]["loss_attribution"] = self.losses.to_dict()
         return report
 
     def layers(self, truth: TruthSamples | None, title: str) -> SceneLayers:
@@ -197,10 +210,13 @@ def run_closed_loop(
     truth: TruthSamples | None = None,
     note: Callable[[str], None] = lambda text: None,
     score_detection: Callable[[list[DetectedLoop]], dict[str, Any]] | None = None,
+    raycaster: MeshRaycaster | None = None,
 ) -> LoopResult:
     """Run rounds until every hole is closed, none is plannable, or ``max_rounds`` pass.
 
-    ``score_detection`` (e.g. the scene's scorer against the truth) rates each round's loops.
+    ``score_detection`` (e.g. the scene's scorer against the truth) rates each round's loops;
+    with a truth, each round also attributes the unfilled area to causes (``raycaster`` over
+    the building mesh adds the occlusion and sensor-reach checks).
     """
     current_cloud_path = cloud_path
     current_m = original_m
@@ -208,6 +224,10 @@ def run_closed_loop(
     rounds: list[RoundResult] = []
     truth_now = truth_coverage(truth, scans_m, config.evaluation.coverage.truth_radius_m) if truth is not None else None
     stop = f"{config.max_rounds} rounds flown"
+    planned_loops: list[npt.NDArray[np.float64]] = []
+    planned_flags: list[bool] = []
+    sensors_m = np.zeros((0, 3))
+    losses: LossAttribution | None = None
     for index in range(1, config.max_rounds + 1):
         timings: dict[str, float] = {}
         loops: list[DetectedLoop] = []
@@ -227,6 +247,7 @@ def run_closed_loop(
                 break
             began = time.perf_counter()
             plan = driver.wait_plan(config.plan_timeout_s)
+            planned_holes = plan.planned_holes
             timings["plan_s"] = time.perf_counter() - began
             note(f"round {index}: {plan.clusters} clusters, {plan.viewpoints} viewpoints, {len(plan.waypoints_m)} waypoints")
             if plan.clusters == 0 or len(plan.waypoints_m) == 0:
@@ -247,8 +268,15 @@ def run_closed_loop(
             break
         evaluation = evaluate_recording(recording, current_m, loops, config.evaluation)
         scans_m = np.concatenate([scans_m, evaluation.scans_thin_m])
+        sensors_m = np.concatenate([sensors_m, evaluation.mapped.sensor_positions_m])
+        planned_loops += [loop for _, loop in loops]
+        planned_flags += [hole_id in planned_holes for hole_id, _ in loops]
         if truth is not None:
             truth_now = truth_coverage(truth, scans_m, config.evaluation.coverage.truth_radius_m)
+            losses = attribute_losses(
+                truth, truth_now.sample_filled, planned_loops, planned_flags, sensors_m, config.reach,
+                depth_window_m=config.evaluation.coverage.depth_window_m, raycaster=raycaster,
+            )
         current_m = evaluation.merged.points_m
         current_cloud_path = round_dir / "merged.ply"
         write_ply(current_cloud_path, current_m)
@@ -258,10 +286,13 @@ def run_closed_loop(
             f"round {index}: flew {recording.poses.length_m if recording.poses else 0.0:.1f} m, "
             f"{len(recording.scans)} scans, {evaluation.holes_closed}/{len(loops)} holes closed{fill}"
         )
+        if losses is not None:
+            lost = ", ".join(f"{k} {v:.2f}" for k, v in losses.lost_m2.items() if v >= 0.005)
+            note(f"round {index}: unfilled reachable area by cause (m^2): {lost or 'none'}")
         for issue in evaluation.issues:
             note(f"round {index}: {issue}")
-        rounds.append(RoundResult(index, len(loops), plan, evaluation, truth_now, None, timings, detection))
+        rounds.append(RoundResult(index, len(loops), plan, evaluation, truth_now, None, timings, detection, losses))
         if evaluation.mapped.scans_used == 0:
             stop = "the flight recorded no usable scan"
             break
-    return LoopResult(tuple(rounds), original_m, scans_m, truth_now, current_cloud_path, stop)
+    return LoopResult(tuple(rounds), original_m, scans_m, truth_now, current_cloud_path, stop, losses)

@@ -25,6 +25,7 @@ __all__ = [
     "TruthHoleCoverage",
     "TruthSamples",
     "hole_coverage",
+    "plane_frame",
     "truth_coverage",
 ]
 
@@ -67,7 +68,7 @@ class HoleCoverage:
     sample_covered: npt.NDArray[np.bool_]
 
 
-def _plane_frame(loop_m: npt.NDArray[np.float64]) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], float]:
+def plane_frame(loop_m: npt.NDArray[np.float64]) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], float]:
     """Centroid and rows (u, v, n) of the loop's PCA frame; the RMS distance to the plane."""
     centroid = loop_m.mean(axis=0)
     centered = loop_m - centroid
@@ -123,7 +124,7 @@ def hole_coverage(
     for k, loop_like in enumerate(loops_m):
         loop = np.asarray(loop_like, dtype=np.float64).reshape(-1, 3)
         hole_id = int(hole_ids[k]) if hole_ids is not None else k
-        centroid, basis, rms = _plane_frame(loop)
+        centroid, basis, rms = plane_frame(loop)
         loop_uv = (loop - centroid) @ basis[:2].T
         samples_uv, area = _polygon_samples(loop_uv, config.sample_spacing_m, config.max_samples_per_hole)
         reach = float(np.max(np.linalg.norm(loop - centroid, axis=1))) + config.depth_window_m
@@ -162,12 +163,16 @@ def hole_coverage(
 
 @dataclass(frozen=True)
 class TruthSamples:
-    """Unseen surface samples of the truth holes: positions, hole id, area and reachability each."""
+    """Unseen surface samples of the truth holes: positions, hole id, area and reachability each.
+
+    ``normals`` (N x 3 unit surface normals, when known) let the loss attribution test incidence.
+    """
 
     points_m: npt.NDArray[np.float64]
     hole_id: npt.NDArray[np.int64]
     area_m2: npt.NDArray[np.float64]
     reachable: npt.NDArray[np.bool_]
+    normals: npt.NDArray[np.float64] | None = None
 
     def __post_init__(self) -> None:
         n = len(self.points_m)
@@ -176,6 +181,8 @@ class TruthSamples:
                 f"truth samples need N x 3 points with N ids, areas and reachability flags, got {self.points_m.shape}, "
                 f"{len(self.hole_id)}, {len(self.area_m2)}, {len(self.reachable)}"
             )
+        if self.normals is not None and self.normals.shape != (n, 3):
+            raise ValueError(f"truth normals must be N x 3 like the points, got {self.normals.shape}")
 
 
 @dataclass(frozen=True)

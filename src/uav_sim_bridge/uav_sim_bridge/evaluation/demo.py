@@ -13,7 +13,7 @@ import os
 import subprocess
 import sys
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -26,7 +26,7 @@ from uav_sim_bridge.evaluation.errors import EvaluationError
 from uav_sim_bridge.evaluation.launcher import GraphSettings, free_udp_ports, graph_nodes
 from uav_sim_bridge.evaluation.process_graph import NodeSpec, ProcessGraph, default_params_file
 from uav_sim_bridge.evaluation.report import write_html, write_json, write_png
-from uav_sim_bridge.evaluation.truth_io import load_truth, truth_scorer
+from uav_sim_bridge.evaluation.truth_io import load_raycaster, load_truth, truth_scorer
 
 __all__ = ["DemoCommand", "DemoSettings", "run_demo"]
 
@@ -91,10 +91,11 @@ def run_demo(settings: DemoSettings, progress: Progress) -> dict[str, Any]:
     scene = _build_scene(settings, progress)
     info = _scene_info(scene)
     cloud_path = scene / "cloud.ply"
-    with progress.stage("read cloud and truth"):
+    with progress.stage("read cloud, truth and mesh"):
         original = read_points(cloud_path)
         truth = load_truth(scene)
         scorer = truth_scorer(scene)
+        raycaster = load_raycaster(scene / "mesh.ply")
     spawn = tuple(float(v) for v in info["spawn"])
     mavlink_port, sitl_port = free_udp_ports(2)
     graph_settings = GraphSettings(
@@ -115,6 +116,7 @@ def run_demo(settings: DemoSettings, progress: Progress) -> dict[str, Any]:
         max_rounds=settings.iterations, detect_timeout_s=settings.loop.detect_timeout_s,
         plan_timeout_s=settings.loop.plan_timeout_s, flight_timeout_s=settings.loop.flight_timeout_s,
         evaluation=settings.loop.evaluation,
+        reach=replace(settings.loop.reach, max_range_m=graph_settings.lidar_range_m),
     )
     progress.note(f"starting {len(nodes)} node processes in ROS domain {settings.domain_id}; logs in {out / 'logs'}")
     with (
@@ -123,7 +125,8 @@ def run_demo(settings: DemoSettings, progress: Progress) -> dict[str, Any]:
     ):
         with progress.stage("closed loop"):
             result = run_closed_loop(
-                driver, cloud_path.resolve(), original, out, loop, truth=truth, note=progress.note, score_detection=scorer
+                driver, cloud_path.resolve(), original, out, loop, truth=truth, note=progress.note,
+                score_detection=scorer, raycaster=raycaster,
             )
     report = _report(result, info, truth, time.perf_counter() - began)
     with progress.stage("report"):

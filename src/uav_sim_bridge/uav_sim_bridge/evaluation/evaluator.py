@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import numpy.typing as npt
@@ -17,6 +17,7 @@ from uav_sim_bridge.evaluation.coverage import (
     hole_coverage,
     truth_coverage,
 )
+from uav_sim_bridge.evaluation.loss_attribution import LossAttribution, SensorReach, attribute_losses
 from uav_sim_bridge.evaluation.merge import (
     MappedScans,
     MergeConfig,
@@ -28,6 +29,9 @@ from uav_sim_bridge.evaluation.merge import (
 )
 from uav_sim_bridge.evaluation.recording import Recording
 from uav_sim_bridge.evaluation.report import SceneLayers
+
+if TYPE_CHECKING:
+    from uav_sim_bridge.raycast import MeshRaycaster
 
 __all__ = ["DetectedLoop", "Evaluation", "EvaluationConfig", "evaluate_recording"]
 
@@ -63,6 +67,7 @@ class Evaluation:
     truth: TruthCoverage | None
     remaining_loops: tuple[DetectedLoop, ...] | None
     issues: tuple[str, ...]
+    losses: LossAttribution | None = None
 
     @property
     def holes_closed(self) -> int:
@@ -135,6 +140,8 @@ class Evaluation:
                     for t in self.truth.holes
                 ],
             }
+            if self.losses is not None:
+                report["truth"]["loss_attribution"] = self.losses.to_dict()
         if self.remaining_loops is not None:
             report["redetect"] = {
                 "holes_remaining": len(self.remaining_loops),
@@ -179,10 +186,16 @@ def evaluate_recording(
     truth: TruthSamples | None = None,
     prior_scans_m: npt.NDArray[np.float64] | None = None,
     detector: Detector | None = None,
+    planned: Sequence[bool] | None = None,
+    reach: SensorReach | None = None,
+    raycaster: MeshRaycaster | None = None,
 ) -> Evaluation:
     """Place the scans, merge, measure each hole (and the truth), optionally re-detect.
 
     ``prior_scans_m`` are scan points of earlier rounds (closed loop): they count as added.
+    With a truth and a ``reach`` the unfilled area is attributed to causes; ``planned[i]``
+    says whether hole i got viewpoints (default: all did), ``raycaster`` over the building
+    mesh adds the occlusion and sensor-reach checks.
     """
     mapped = scans_to_map(recording, config.merge)
     added = mapped.points_map
@@ -199,4 +212,11 @@ def evaluate_recording(
     issues = (*recording.issues, *mapped.issues)
     if mapped.scans_used == 0 and recording.scans and recording.poses is not None:
         issues = (*issues, "no scan could be placed in the map: nothing was added")
-    return Evaluation(recording, mapped, merged, thin, tuple(coverage), truth_cov, remaining, issues)
+    losses = None
+    if truth is not None and truth_cov is not None and reach is not None:
+        losses = attribute_losses(
+            truth, truth_cov.sample_filled, [loop for _, loop in holes],
+            [True] * len(holes) if planned is None else planned, mapped.sensor_positions_m, reach,
+            depth_window_m=config.coverage.depth_window_m, raycaster=raycaster,
+        )
+    return Evaluation(recording, mapped, merged, thin, tuple(coverage), truth_cov, remaining, issues, losses)

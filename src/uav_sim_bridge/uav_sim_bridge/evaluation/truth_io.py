@@ -12,9 +12,10 @@ from uav_sim_bridge.evaluation.coverage import TruthSamples
 from uav_sim_bridge.evaluation.errors import EvaluationError
 
 if TYPE_CHECKING:
+    from uav_sim_bridge.raycast import MeshRaycaster
     from uav_sim_bridge.scene.truth import Truth
 
-__all__ = ["load_truth", "truth_samples", "truth_scorer"]
+__all__ = ["load_raycaster", "load_truth", "truth_samples", "truth_scorer"]
 
 
 def truth_samples(truth: Truth) -> TruthSamples:
@@ -26,6 +27,7 @@ def truth_samples(truth: Truth) -> TruthSamples:
         hole_id=hole[unseen],
         area_m2=np.asarray(truth.sample_area_m2, dtype=np.float64)[unseen],
         reachable=np.asarray(truth.sample_reachable, dtype=np.bool_)[unseen],
+        normals=np.asarray(truth.sample_normals, dtype=np.float64)[unseen],
     )
 
 
@@ -57,3 +59,19 @@ def truth_scorer(path: str | Path) -> Callable[[Sequence[tuple[int, np.ndarray]]
         return scores
 
     return score
+
+
+def load_raycaster(path: str | Path) -> MeshRaycaster:
+    """A ray caster over the building mesh (a ``holefill scene`` folder's ``mesh.ply``, or any mesh file)."""
+    from uav_sim_bridge.errors import SimError
+    from uav_sim_bridge.raycast import MeshRaycaster
+    from uav_sim_bridge.scene.mesh_io import load_mesh
+
+    file = Path(path)
+    if file.is_dir():
+        file = file / "mesh.ply"
+    try:
+        mesh = load_mesh(file)
+        return MeshRaycaster(mesh.vertices_m, mesh.triangles)
+    except (OSError, ValueError, SimError) as exc:
+        raise EvaluationError(f"{file}: not a readable mesh ({exc})") from None
