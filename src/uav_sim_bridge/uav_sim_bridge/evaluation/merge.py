@@ -69,6 +69,72 @@ class MappedScans:
     issues: tuple[str, ...]
 
 
+#: Voxels of the scan grid per axis on either side of its origin (21-bit packed keys).
+_GRID_HALF_M_PER_VOXEL = 2**20
+_GRID_SHIFT_VOXELS = 0.37
+_CHUNK_POINTS = 2_000_000
+
+
+class _ScanGrid:
+    """Placed scan points thinned to one per voxel of a grid fixed at the first scan (first point wins).
+
+    The grid is shifted off the first sensor position by a fraction of a voxel: walls and
+    floors often lie at round coordinates (a drone at rest is 0.1 m above the floor), and
+    noisy points on a voxel face would fill two layers.
+    Points are thinned per chunk of about two million and once more at the end, so memory
+    follows the thinned size and each point is sorted about twice.
+    """
+
+    def __init__(self, voxel_m: float, anchor_m: npt.NDArray[np.float64], thin: bool) -> None:
+        self.voxel_m = voxel_m
+        self.origin_m = anchor_m - (_GRID_HALF_M_PER_VOXEL + _GRID_SHIFT_VOXELS) * voxel_m
+        self.thin = thin
+        self.points: list[npt.NDArray[np.float64]] = []
+        self.index: list[npt.NDArray[np.int64]] = []
+        self.keys: list[npt.NDArray[np.int64]] = []
+        self.pending: list[tuple[npt.NDArray[np.float64], int]] = []
+        self.pending_count = 0
+        self.outside = 0
+
+    def add(self, points_m: npt.NDArray[np.float64], scan: int) -> None:
+        """Queue one scan's map points; thin when a chunk is full."""
+        self.pending.append((points_m, scan))
+        self.pending_count += len(points_m)
+        if self.pending_count >= _CHUNK_POINTS:
+            self._flush()
+
+    def _flush(self) -> None:
+        if not self.pending:
+            return
+        pts = np.concatenate([p for p, _ in self.pending])
+        idx = np.concatenate([np.full(len(p), s, dtype=np.int64) for p, s in self.pending])
+        self.pending, self.pending_count = [], 0
+        cells = np.floor((pts - self.origin_m) / self.voxel_m).astype(np.int64)
+        inside = np.all((cells >= 0) & (cells < 2 * _GRID_HALF_M_PER_VOXEL), axis=1)
+        self.outside += int((~inside).sum())
+        pts, idx, cells = pts[inside], idx[inside], cells[inside]
+        keys = (cells[:, 0] << 42) | (cells[:, 1] << 21) | cells[:, 2]
+        if self.thin:
+            _, first = np.unique(keys, return_index=True)
+            first.sort()
+            pts, idx, keys = pts[first], idx[first], keys[first]
+        self.points.append(pts)
+        self.index.append(idx)
+        self.keys.append(keys)
+
+    def result(self) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.int64], int]:
+        """Thinned points (M x 3), the scan each came from, and how many fell outside the grid."""
+        self._flush()
+        if not self.points:
+            return np.zeros((0, 3)), np.zeros(0, np.int64), self.outside
+        pts, idx = np.concatenate(self.points), np.concatenate(self.index)
+        if self.thin and len(self.points) > 1:
+            _, first = np.unique(np.concatenate(self.keys), return_index=True)
+            first.sort()
+            pts, idx = pts[first], idx[first]
+        return pts, idx, self.outside
+
+
 def scans_to_map(recording: Recording, config: MergeConfig) -> MappedScans:
     """Transform every scan with a pose into the map frame; scans without one are counted."""
     issues: list[str] = []
@@ -87,44 +153,26 @@ def scans_to_map(recording: Recording, config: MergeConfig) -> MappedScans:
             f"{config.max_pose_gap_s} s (first at stamp {scans[first].stamp_ns} ns; poses cover "
             f"{recording.poses.stamps_ns[0]}..{recording.poses.stamps_ns[-1]} ns); left out"
         )
-    mount_r = Rotation.from_euler("xyz", config.mount_rpy_deg, degrees=True)
+    mount = Rotation.from_euler("xyz", config.mount_rpy_deg, degrees=True).as_matrix()
     mount_t = np.asarray(config.mount_xyz_m, dtype=np.float64)
-    body_r = Rotation.from_quat(quats)
-    kept_points = np.zeros((0, 3))
-    kept_index = np.zeros(0, np.int64)
-    chunks: list[npt.NDArray[np.float64]] = []
-    index: list[npt.NDArray[np.int64]] = []
-    pending = 0
-    sensors: list[npt.NDArray[np.float64]] = []
-
-    def compact() -> None:
-        nonlocal kept_points, kept_index, pending
-        pts = np.concatenate([kept_points, *chunks])
-        idx = np.concatenate([kept_index, *index])
-        keep = voxel_thin(pts, config.voxel_m) if config.thin_scans else np.arange(len(pts))
-        kept_points, kept_index = pts[keep], idx[keep]
-        chunks.clear()
-        index.clear()
-        pending = 0
-
-    for i in np.flatnonzero(valid):
+    body = Rotation.from_quat(quats).as_matrix()
+    used = np.flatnonzero(valid)
+    sensors = np.einsum("nij,j->ni", body[used], mount_t) + positions[used]
+    grid = _ScanGrid(config.voxel_m, sensors[0] if len(sensors) else np.zeros(3), config.thin_scans)
+    for i in used:
         pts = np.asarray(scans[i].points_sensor, dtype=np.float64)
         if config.min_range_m > 0 and len(pts):
             pts = pts[np.einsum("ij,ij->i", pts, pts) >= config.min_range_m**2]
-        r = body_r[int(i)]
-        sensors.append(r.apply(mount_t) + positions[i])
-        if len(pts) == 0:
-            continue
-        chunks.append(r.apply(mount_r.apply(pts) + mount_t) + positions[i])
-        index.append(np.full(len(pts), i, dtype=np.int64))
-        pending += len(pts)
-        if pending >= 2_000_000:
-            compact()
-    compact()
+        if len(pts):
+            rot = body[i] @ mount
+            grid.add(pts @ rot.T + (body[i] @ mount_t + positions[i]), int(i))
+    kept_points, kept_index, outside = grid.result()
+    if outside:
+        issues.append(f"{outside} scan points lie over {_GRID_HALF_M_PER_VOXEL * config.voxel_m / 1000:.0f} km from the first scan; left out")
     return MappedScans(
         points_map=kept_points.reshape(-1, 3),
         scan_index=kept_index,
-        sensor_positions_m=np.array(sensors).reshape(-1, 3),
+        sensor_positions_m=sensors.reshape(-1, 3),
         scans_used=int(valid.sum()),
         scans_without_pose=missing,
         issues=tuple(issues),
