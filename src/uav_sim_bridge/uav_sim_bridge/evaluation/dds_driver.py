@@ -77,8 +77,12 @@ class DdsGraphDriver:
         *,
         start_delay_s: float = 2.0,
         cost_matrix: bool = True,
+        idle_s: float = 60.0,
+        busy_factor: float = 4.0,
     ) -> None:
         self.graph = graph
+        self._idle_s = idle_s
+        self._busy_factor = busy_factor
         self._cost_matrix = cost_matrix
         self._recorder = recorder
         self._start_delay_s = start_delay_s
@@ -141,12 +145,18 @@ class DdsGraphDriver:
             self.states.append((next(self._clock), state))
 
     def _wait_new(
-        self, topic: str, after: int, timeout_s: float, accept: Callable[[Any], bool] = lambda msg: True
+        self, topic: str, after: int, timeout_s: float, worker: str, accept: Callable[[Any], bool] = lambda msg: True
     ) -> tuple[int, Any]:
-        """The first message on ``topic`` that arrived after arrival number ``after`` and that ``accept`` takes."""
-        deadline = time.monotonic() + timeout_s
+        """The first message on ``topic`` that arrived after arrival number ``after`` and that ``accept`` takes.
+
+        ``timeout_s`` is how long ``worker`` (the node that publishes it) may sit idle: while its
+        process keeps using CPU (a slow or loaded machine, a big cloud) the wait goes on, up to
+        ``busy_factor`` times ``timeout_s`` in all.
+        """
+        began = time.monotonic()
         history = self._topics[topic]
         checked = after
+        cpu, cpu_at = self.graph.cpu_seconds(worker), began
         while True:
             self.graph.check()
             for number, msg in list(history.items):
@@ -154,8 +164,16 @@ class DdsGraphDriver:
                     checked = number
                     if accept(msg):
                         return number, msg
-            if time.monotonic() > deadline:
-                raise GraphError(f"no new message on {topic} within {timeout_s:.0f} s")
+            now = time.monotonic()
+            used = self.graph.cpu_seconds(worker)
+            if used > cpu + 0.5:
+                cpu, cpu_at = used, now
+            idle_s = now - cpu_at
+            if now - began > self._busy_factor * timeout_s or (now - began > timeout_s and idle_s > self._idle_s):
+                raise GraphError(
+                    f"no new message on {topic} within {now - began:.0f} s ({worker} used {used:.0f} s of CPU, "
+                    f"idle for the last {idle_s:.0f} s; see {self.graph.log_path(worker)})"
+                )
             time.sleep(0.05)
 
     def publish_cloud(self, path: Path) -> None:
@@ -186,7 +204,7 @@ class DdsGraphDriver:
         """The loops of the first ``holes/boundaries`` received after the last cloud."""
         from holefill.pointcloud2 import pointcloud2_to_arrays
 
-        self._holes_at, msg = self._wait_new("holes/boundaries", self._cloud_sent, timeout_s)
+        self._holes_at, msg = self._wait_new("holes/boundaries", self._cloud_sent, timeout_s, "hole_detector")
         points, fields = pointcloud2_to_arrays(msg)
         if len(points) == 0:
             return []
@@ -202,15 +220,16 @@ class DdsGraphDriver:
         """
         from holefill.pointcloud2 import pointcloud2_to_arrays
 
-        at, msg = self._wait_new("scan_areas/clusters", self._holes_at, timeout_s)
+        at, msg = self._wait_new("scan_areas/clusters", self._holes_at, timeout_s, "scan_area_planner")
         points, fields = pointcloud2_to_arrays(msg)
         clusters = len(np.unique(fields["cluster_id"])) if len(points) else 0
         if clusters == 0:
             return PlanSummary(0, 0, np.zeros((0, 3)))
+        planned = frozenset(int(h) for h in np.unique(fields["hole_id"]))
         n = len(points)
         if self._cost_matrix:
             at, _ = self._wait_new(
-                "scan_areas/cost_matrix", at, timeout_s, lambda m: len(m.data) == n * n
+                "scan_areas/cost_matrix", at, timeout_s, "trajectory", lambda m: len(m.data) == n * n
             )
 
         def positions(path: Any) -> np.ndarray:
@@ -225,12 +244,14 @@ class DdsGraphDriver:
             distance, _ = cKDTree(pool).query(query, k=1)
             return int(np.sum(distance > tol_m)) <= min(extra, len(query) - 1)
 
-        at, tour = self._wait_new("tour/waypoints", at, timeout_s, lambda m: near_all(positions(m), points, 1e-3, extra=1))
+        at, tour = self._wait_new(
+            "tour/waypoints", at, timeout_s, "gtsp_solver", lambda m: near_all(positions(m), points, 1e-3, extra=1)
+        )
         waypoints = positions(tour)
         self._loaded_mark, _ = self._wait_new(
-            "uav/trajectory", at, timeout_s, lambda m: near_all(waypoints, positions(m), 0.3)
+            "uav/trajectory", at, timeout_s, "trajectory", lambda m: near_all(waypoints, positions(m), 0.3)
         )
-        return PlanSummary(clusters, n, waypoints)
+        return PlanSummary(clusters, n, waypoints, planned)
 
     def fly(self, record_path: Path, timeout_s: float) -> Path:
         """Start the recorder, start the flight, wait until ``uav/state`` says it ended, stop recording."""

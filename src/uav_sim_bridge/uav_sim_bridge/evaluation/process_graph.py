@@ -8,6 +8,7 @@ Teardown sends SIGINT, then SIGTERM, then SIGKILL to each node's own process gro
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 import time
@@ -128,6 +129,17 @@ class ProcessGraph:
         """Whether the node's process runs."""
         proc = self._procs.get(name)
         return proc is not None and proc.poll() is None
+
+    def cpu_seconds(self, name: str) -> float:
+        """CPU time (user + system, s) the node's process has used so far; 0 when it does not run."""
+        proc = self._procs.get(name)
+        if proc is None or proc.poll() is not None:
+            return 0.0
+        try:
+            fields = Path(f"/proc/{proc.pid}/stat").read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            return 0.0
+        return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
     def check(self) -> None:
         """Raise :class:`GraphError` naming any node that died, with the end of its log."""
