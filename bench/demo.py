@@ -2,14 +2,18 @@
 
 For each seed of the default scene kind, runs the whole closed loop (separate node processes
 over DDS) and reports, next to each other in one run, the thesis' single plan (after round 1)
-and the closed loop (after all rounds). Targets: >= 90% after round 1, >= 98% after the loop,
-the whole demo within 10 minutes on 2 cores. Writes bench/results/demo.json.
+and the closed loop (after all rounds), per round the fill, the holes detected and the truth
+holes they find, and where the unfilled reachable area went (the loss attribution, m^2 by
+cause). Targets: >= 90% after round 1, >= 98% after the loop, the whole demo within 10
+minutes on 2 cores. Each row records the load average beside its time (shared machines).
+Writes bench/results/demo.json.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import time
 from pathlib import Path
@@ -17,6 +21,24 @@ from pathlib import Path
 from holefill.progress import Progress
 from uav_sim_bridge.evaluation.demo import DemoSettings, run_demo
 from uav_sim_bridge.evaluation.errors import EvaluationError
+
+
+def _round_rows(report: dict) -> list[dict]:
+    """Per round: fill, holes detected, truth holes found, the plan's size, seconds and losses by cause."""
+    return [
+        {
+            "round": r["round"],
+            "truth_fill_fraction": r.get("truth_fill_fraction"),
+            "holes_detected": r["holes_detected"],
+            "truth_holes_found": (r.get("detection") or {}).get("found_holes"),
+            "clusters": r["clusters"],
+            "waypoints": r["waypoints"],
+            "flight_m": r["flight_m"],
+            "timings_s": r["timings_s"],
+            "lost_m2": (r.get("loss_attribution") or {}).get("lost_m2"),
+        }
+        for r in report["rounds"]
+    ]
 
 
 def _save(rows: list[dict], iterations: int) -> Path:
@@ -36,6 +58,10 @@ def _table(rows: list[dict]) -> None:
         print(f"{r['seed']:4d} {r['truth_holes']:6d} {r['reachable_truth_holes']:6d} {r['holes_detected']:6d} "
               f"{r['reachable_area_m2']:8.2f} {100 * r['fill_after_round_1']:6.1f}% {100 * r['fill_after_loop']:6.1f}% "
               f"{r['rounds']:6d} {r['flight_m']:8.1f} {r['seconds']:7.0f}")
+    for r in rows:
+        if r.get("lost_m2"):
+            lost = ", ".join(f"{k} {v:.2f}" for k, v in r["lost_m2"].items() if v >= 0.005)
+            print(f"seed {r['seed']}: unfilled reachable m^2 after the loop: {lost or 'none'}")
 
 
 def main() -> int:
@@ -49,6 +75,7 @@ def main() -> int:
     rows = []
     for seed in args.seeds:
         began = time.perf_counter()
+        load_before = os.getloadavg()
         try:
             report = run_demo(
                 DemoSettings(out_dir=args.out / f"seed_{seed}", seed=seed, iterations=args.iterations,
@@ -56,7 +83,8 @@ def main() -> int:
                 Progress(True),
             )
         except EvaluationError as exc:
-            rows.append({"seed": seed, "error": str(exc), "seconds": time.perf_counter() - began})
+            rows.append({"seed": seed, "error": str(exc), "seconds": time.perf_counter() - began,
+                         "load_average": {"before": load_before, "after": os.getloadavg()}})
             print(f"seed {seed}: failed: {exc}", file=sys.stderr)
             continue
         rounds = report["rounds"]
@@ -74,6 +102,9 @@ def main() -> int:
                 "flight_m": report["total"]["flight_m"],
                 "stop_reason": report["stop_reason"],
                 "seconds": time.perf_counter() - began,
+                "load_average": {"before": load_before, "after": os.getloadavg()},
+                "per_round": _round_rows(report),
+                "lost_m2": report["truth"].get("loss_attribution", {}).get("lost_m2"),
             }
         )
         _save(rows, args.iterations)

@@ -2,15 +2,19 @@
 
 from __future__ import annotations
 
+import threading
+import time
 from pathlib import Path
 
 import numpy as np
+import pytest
 from geometry_msgs.msg import PoseStamped
 from holefill.cloud_io import write_ply
 from holefill.qos import LATCHED_QOS
 from holefill.stamps import to_time_msg
 from nav_msgs.msg import Path as PathMsg
-from uav_sim_bridge.evaluation.dds_driver import DdsGraphDriver, _loaded, flight_finished
+from uav_sim_bridge.evaluation.dds_driver import DdsGraphDriver, _History, _loaded, flight_finished
+from uav_sim_bridge.evaluation.errors import GraphError
 from uav_sim_bridge.evaluation.launcher import free_udp_ports
 from uav_sim_bridge.evaluation.process_graph import NodeSpec, ProcessGraph, default_params_file
 from uav_sim_bridge.evaluation.recording import read_recording
@@ -24,6 +28,52 @@ def test_flight_end_is_read_from_the_bridge_state() -> None:
     assert flight_finished({"state": "failed", "message": "x"}).startswith("failed")
     assert _loaded({"state": "idle", "duration_s": 12.0})
     assert not _loaded({"state": "idle", "duration_s": 0.0, "message": "no trajectory loaded"})
+
+
+class _Worker:
+    """A graph whose one node burns CPU (``busy``) or sits idle; nothing else of a graph."""
+
+    def __init__(self, busy: bool) -> None:
+        self.busy = busy
+        self.began = time.monotonic()
+
+    def check(self) -> None:
+        """No node ever dies here."""
+
+    def cpu_seconds(self, name: str) -> float:
+        return 10.0 * (time.monotonic() - self.began) if self.busy else 3.0
+
+    def log_path(self, name: str) -> Path:
+        return Path(f"logs/{name}.log")
+
+
+def _driver(busy: bool) -> DdsGraphDriver:
+    driver = DdsGraphDriver(_Worker(busy), lambda path: NodeSpec("r", "holefill"), idle_s=0.3, busy_factor=4.0)  # type: ignore[arg-type]
+    driver._topics["holes/boundaries"] = _History(driver._clock)
+    return driver
+
+
+def test_a_wait_outlasts_its_timeout_while_the_node_works() -> None:
+    driver = _driver(busy=True)
+    history = driver._topics["holes/boundaries"]
+    threading.Timer(0.6, history, args=("late",)).start()
+    began = time.monotonic()
+    _, msg = driver._wait_new("holes/boundaries", 0, 0.2, "hole_detector")
+    assert msg == "late" and time.monotonic() - began >= 0.55
+
+
+def test_a_wait_ends_when_the_node_sits_idle_past_its_timeout() -> None:
+    began = time.monotonic()
+    with pytest.raises(GraphError, match=r"hole_detector used 3 s of CPU, idle for the last"):
+        _driver(busy=False)._wait_new("holes/boundaries", 0, 0.2, "hole_detector")
+    assert 0.25 <= time.monotonic() - began < 0.8
+
+
+def test_a_busy_node_still_has_a_hard_limit() -> None:
+    began = time.monotonic()
+    with pytest.raises(GraphError, match="within 1 s"):
+        _driver(busy=True)._wait_new("holes/boundaries", 0, 0.2, "hole_detector")
+    assert time.monotonic() - began == pytest.approx(0.8, abs=0.2)
 
 
 def test_republished_cloud_gives_new_holes(tmp_path: Path, ros_domain: int) -> None:
