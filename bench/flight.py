@@ -6,7 +6,7 @@ Planning (``--scene DIR`` with cloud.ply, mesh.ply, scene.json and areas.json fr
   - thesis baseline: the Euclidean GTSP order, each leg then made collision-free,
   - ours: GTSP on the collision-free cost matrix, flown as planned,
   with planned length, flight time at the speed limits and the mesh clearance of every sample.
-Cost matrix: the planner's candidates (60 per cluster) for the scene's truth holes, random
+Cost matrix: the planner's candidates (dense sampling) for the scene's truth holes, random
 subsets of ``--sizes`` viewpoints, the all-pairs matrix by the old roadmap planner (commit
 ``OLD_REV``, loaded from git, on the current grid) and by the current one in the same run:
 wall and CPU seconds beside the load average, the relative difference on the pairs both join,
@@ -187,14 +187,14 @@ def _old_flight_modules() -> tuple[Any, Any]:
 
 
 def candidate_viewpoints(scene: Path, cloud: np.ndarray) -> np.ndarray:
-    """Every distinct viewpoint the planner keeps (default 60 per cluster) for the scene's truth holes."""
+    """Every distinct viewpoint the planner keeps for the scene's truth holes, sampled densely (0.5 m, 100 per cluster)."""
     from scan_area_planner.config import PlannerConfig, SensorModel
     from scan_area_planner.pipeline import HoleInput, plan_scan_areas
 
     truth = np.load(scene / "truth.npz")
     owner = truth["boundary_hole"]
     holes = [HoleInput(int(h), truth["boundary"][owner == h]) for h in np.unique(owner) if (owner == h).sum() >= 3]
-    plan = plan_scan_areas(holes, cloud, SensorModel(), PlannerConfig())
+    plan = plan_scan_areas(holes, cloud, SensorModel(), PlannerConfig(sample_spacing_m=0.5, max_samples_per_cluster=100))
     return np.unique(np.vstack([c.positions_m for c in plan.clusters]), axis=0)
 
 
@@ -243,7 +243,7 @@ def bench_cost_matrix(scene: Path, sizes: list[int], seed: int) -> dict[str, Any
         sample = detour[rng.permutation(len(detour))[:200]]
         flown = [planner.plan(pts[i], pts[j]) for i, j in sample]
         row = {
-            "viewpoints": n, "old": old_t, "new": new_t,
+            "viewpoints": len(pts), "old": old_t, "new": new_t,
             "speedup_wall": round(old_t["wall_s"] / max(new_t["wall_s"], 1e-9), 1),
             "speedup_cpu": round(old_t["cpu_s"] / max(new_t["cpu_s"], 1e-9), 1),
             "pairs_joined_by_both": int(both.sum() // 2),
@@ -261,7 +261,7 @@ def bench_cost_matrix(scene: Path, sizes: list[int], seed: int) -> dict[str, Any
             "sampled_legs_all_free": bool(all(grid.segments_free(leg.points_m[:-1], leg.points_m[1:]).all() for leg in flown)),
         }
         out["sizes"].append(row)
-        print(f"{n:5d} viewpoints: old {old_t['wall_s']:7.2f} s wall {old_t['cpu_s']:7.2f} s cpu | new "
+        print(f"{len(pts):5d} viewpoints: old {old_t['wall_s']:7.2f} s wall {old_t['cpu_s']:7.2f} s cpu | new "
               f"{new_t['wall_s']:6.2f} s wall {new_t['cpu_s']:6.2f} s cpu (load {new_t['load_before']}) | "
               f"max |rel diff| {row['max_abs_relative_difference']}, mean {row['mean_relative_difference']}, "
               f"cost - flown <= {row['sampled_legs_max_abs_cost_minus_flown_m']:.1e} m", flush=True)

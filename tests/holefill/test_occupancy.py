@@ -115,3 +115,10 @@ def test_voxel_traversal_agrees_with_dense_sampling(cells: int, density: float) 
     dense = grid.is_free(samples).reshape(400, -1).all(axis=1)
     assert np.array_equal(fast, dense)
     assert 0 < fast.sum() < len(fast)
+
+
+def test_a_larger_clearance_only_blocks_more_cells(room_cloud: np.ndarray, room_grid: OccupancyGrid) -> None:
+    wider = OccupancyGrid.from_points(room_cloud, GridConfig(resolution_m=0.2, clearance_m=0.5))
+    assert np.array_equal(wider.origin_m, room_grid.origin_m)
+    assert not (room_grid.blocked & ~wider.blocked).any()
+    assert (wider.blocked & ~room_grid.blocked).any()

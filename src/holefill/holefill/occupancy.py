@@ -234,8 +234,9 @@ class OccupancyGrid:
         distance = ndimage.distance_transform_edt(~occupied, sampling=cfg.resolution_m).astype(np.float32)
         half_diagonal = 0.5 * cfg.resolution_m * np.sqrt(3.0)
         need = cfg.clearance_m + half_diagonal
-        blocked = distance < cfg.clearance_m + 2.0 * half_diagonal
-        band = np.argwhere(blocked & (distance >= cfg.clearance_m))
+        # The 10 um slack keeps float32 round-off of the distances on the exact side.
+        blocked = distance < cfg.clearance_m + 2.0 * half_diagonal + 1e-5
+        band = np.argwhere(blocked & (distance >= cfg.clearance_m - 1e-5))
         if len(band):
             centres = lo + (band + 0.5) * cfg.resolution_m
             search = tree if tree is not None else cKDTree(pts, balanced_tree=False, compact_nodes=False)

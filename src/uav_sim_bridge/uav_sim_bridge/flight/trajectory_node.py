@@ -3,10 +3,13 @@
 Subscribes ``cloud`` (the scan: builds the grid and roadmap), ``scan_areas/clusters`` (the
 viewpoints; answers ``scan_areas/cost_matrix``, path lengths in cluster-cloud order) and
 ``tour/waypoints`` (the GTSP tour; answers ``uav/trajectory``, a nav_msgs/Path with stamps).
+Each matrix entry is the length of the leg :meth:`PathPlanner.plan` flies between the two
+viewpoints, so the tour the solver optimises is the one flown.
 """
 
 from __future__ import annotations
 
+import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
@@ -72,9 +75,12 @@ class TrajectoryNode(Node):
         if self._planner is None:
             return
         viewpoints, _ = pointcloud2_to_arrays(msg)
+        began = time.perf_counter()
         cost = self._planner.pairwise_lengths(viewpoints)
         self._cost_pub.publish(matrix_to_multiarray(cost))
-        self.get_logger().info(f"cost matrix {cost.shape[0]} x {cost.shape[1]} published")
+        self.get_logger().info(
+            f"cost matrix {cost.shape[0]} x {cost.shape[1]} published ({time.perf_counter() - began:.1f} s)"
+        )
 
     @guarded_callback
     def _on_tour(self, msg: Path) -> None:
