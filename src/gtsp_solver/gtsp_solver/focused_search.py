@@ -2,8 +2,9 @@
 
 The same neighbourhoods as :mod:`gtsp_solver.local_search` (2-opt, GK insertion, Or-opt, CO),
 but tried only around clusters marked dirty: a child made by ruin and recreate is examined
-where it differs from its parent, which makes each local search several times cheaper when
-cluster optimization over clusters of many nodes dominates.
+where it differs from its parent, and CO runs only over windows around what changed (a
+shortest path between the window's fixed tour neighbours, exact within the window), which
+makes each local search several times cheaper when CO over clusters of many nodes dominates.
 """
 
 from __future__ import annotations
