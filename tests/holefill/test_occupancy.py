@@ -122,3 +122,14 @@ def test_a_larger_clearance_only_blocks_more_cells(room_cloud: np.ndarray, room_
     assert np.array_equal(wider.origin_m, room_grid.origin_m)
     assert not (room_grid.blocked & ~wider.blocked).any()
     assert (wider.blocked & ~room_grid.blocked).any()
+
+
+def test_line_of_sight_is_the_same_in_both_directions() -> None:
+    # Segments between cell centres pass exactly through cell corners and edges.
+    rng = np.random.default_rng(11)
+    blocked = rng.random((24, 24, 24)) < 0.03
+    grid = OccupancyGrid(blocked, [0.0, 0.0, 0.0], 0.1)
+    free = np.argwhere(~blocked)
+    a = grid.center_of(free[rng.integers(0, len(free), 3000)])
+    b = grid.center_of(free[rng.integers(0, len(free), 3000)])
+    assert np.array_equal(grid.segments_free(a, b), grid.segments_free(b, a))

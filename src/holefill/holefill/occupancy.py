@@ -78,8 +78,12 @@ def segment_free(skip: np.ndarray, origin: np.ndarray, inv_res: float, a: np.nda
     cell at distance r >= 3 every cell of the cube of half-size r - 1 around it is free, so the
     walk jumps to where the segment leaves the cube one cell smaller (landing inside the free
     cube despite round-off) and restarts there. Both end cells must lie inside the grid; the
-    cells between them then do too (the grid is convex).
+    cells between them then do too (the grid is convex). The walk always runs from the
+    lexicographically smaller end, so a segment gets the same answer in both directions even
+    where it passes exactly through cell edges or corners.
     """
+    if a[0] > b[0] or (a[0] == b[0] and (a[1] > b[1] or (a[1] == b[1] and a[2] > b[2]))):
+        a, b = b, a
     nx, ny, nz = skip.shape
     ax = (a[0] - origin[0]) * inv_res
     ay = (a[1] - origin[1]) * inv_res
