@@ -10,10 +10,15 @@ loaded before the clock starts), on the same cloud, in the same run:
   where normals are exactly (0, 0, +-1); its boundary points are rotated back, grouped into
   clusters by radius connectivity and each cluster ordered around its centroid as a "loop".
 
-Accuracy: ``uav_sim_bridge.scene.scoring.score_holes`` on the default scene of 5 seeds, at the
-scorer's default minimum area and at the detector's minimum hole size (pi r_min^2).
+Timing clouds (the default scene, seed 0, and ``room_scan1.pcd`` when present) run the three
+methods interleaved ``--repeats`` times and report the fastest of each (the machine is shared;
+every record carries the load average before and after it).
 
-    python bench/detect.py [--seeds 0 1 2 3 4] [--work /tmp/holefill-bench-detect]
+Accuracy: ``uav_sim_bridge.scene.scoring.score_holes`` on the default scene of 5 seeds, at the
+scorer's default minimum area and at the detector's minimum hole size (pi r_min^2), where the
+target is F1 >= 0.85 and above Open3D's.
+
+    python bench/detect.py [--seeds 0 1 2 3 4] [--repeats 3] [--work /tmp/holefill-bench-detect]
 """
 
 from __future__ import annotations
@@ -21,6 +26,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import resource
 import subprocess
 import sys
@@ -37,6 +43,9 @@ K = 20
 O3D_MAX_NN = 30
 O3D_RADIUS_SPACINGS = 4.0
 TILT_DEG = 3.0
+METHODS = ("knn", "ours", "open3d")
+#: Scene seed whose cloud is a timing cloud (the default scene, ``holefill scene --seed 0``).
+TIMING_SEED = 0
 
 
 def tilt_matrix(angle_deg: float) -> np.ndarray:
@@ -50,6 +59,11 @@ def tilt_matrix(angle_deg: float) -> np.ndarray:
 def peak_rss_mb() -> float:
     """This process's peak resident memory in MB."""
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+
+def rss_mb() -> float:
+    """This process's current resident memory in MB (Linux /proc)."""
+    return int(Path("/proc/self/statm").read_text().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 2**20
 
 
 def order_around_centroid(points: np.ndarray) -> np.ndarray:
@@ -69,7 +83,7 @@ def worker(method: str, cloud: str, out: str) -> None:
     from scipy.spatial import cKDTree
 
     points = read_cloud(cloud).points_m
-    record: dict[str, object] = {"method": method, "points": len(points)}
+    record: dict[str, object] = {"method": method, "points": len(points), "load_before": os.getloadavg()}
     if method == "knn":
         began = time.perf_counter()
         tree = cKDTree(points - points.mean(axis=0))
@@ -83,10 +97,12 @@ def worker(method: str, cloud: str, out: str) -> None:
         warm = time.perf_counter()
         detect_holes(ring)
         record["warmup_s"] = time.perf_counter() - warm
+        record["rss_before_mb"] = rss_mb()
         began = time.perf_counter()
         result = detect_holes(points)
         record["time_s"] = time.perf_counter() - began
         record["stages_s"] = result.timings_s
+        record["warnings"] = list(result.warnings)
         record["loops"] = [h.boundary_m.tolist() for h in result.holes]
         doc = holes_to_dict(result)
         record["params"] = {k: doc["params"][k] for k in ("spacing_m", "epsilon_m", "min_hole_radius_m", "min_loop_edges")}
@@ -112,6 +128,7 @@ def worker(method: str, cloud: str, out: str) -> None:
     else:
         raise SystemExit(f"unknown method {method}")
     record["peak_rss_mb"] = peak_rss_mb()
+    record["load_after"] = os.getloadavg()
     Path(out).write_text(json.dumps(record))
 
 
@@ -138,6 +155,21 @@ def run_worker(method: str, cloud: Path, work: Path) -> dict[str, object]:
     out = work / f"{cloud.parent.name}_{cloud.stem}_{method}.json"
     subprocess.run([sys.executable, __file__, "--worker", method, str(cloud), str(out)], check=True)
     return json.loads(out.read_text())
+
+
+def measure(cloud: Path, work: Path, repeats: int) -> dict[str, dict[str, object]]:
+    """The three methods run interleaved ``repeats`` times; each method's fastest run, with all times."""
+    runs: dict[str, list[dict[str, object]]] = {m: [] for m in METHODS}
+    for _ in range(repeats):
+        for method in METHODS:
+            runs[method].append(run_worker(method, cloud, work))
+    best = {}
+    for method, records in runs.items():
+        fastest = dict(min(records, key=lambda r: float(r["time_s"])))
+        fastest["all_times_s"] = [r["time_s"] for r in records]
+        fastest["all_loads"] = [[r["load_before"], r["load_after"]] for r in records]
+        best[method] = fastest
+    return best
 
 
 def ensure_scene(seed: int, work: Path) -> Path:
@@ -169,6 +201,7 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, nargs="*", default=[0, 1, 2, 3, 4])
     parser.add_argument("--work", default="/tmp/holefill-bench-detect")
+    parser.add_argument("--repeats", type=int, default=3, help="interleaved runs on the timing clouds")
     parser.add_argument("--worker", nargs=3, metavar=("METHOD", "CLOUD", "OUT"), help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.worker:
@@ -177,21 +210,28 @@ def main() -> int:
     work = Path(args.work)
     work.mkdir(parents=True, exist_ok=True)
     timing_rows, accuracy_rows = [], []
-    clouds: list[tuple[str, Path, Path | None]] = []
+    clouds: list[tuple[str, Path, Path | None, int]] = []
     for seed in args.seeds:
         folder = ensure_scene(seed, work)
-        clouds.append((f"scene seed {seed}", folder / "cloud.ply", folder))
+        clouds.append((f"scene seed {seed}", folder / "cloud.ply", folder, args.repeats if seed == TIMING_SEED else 1))
     if ROOM_SCAN.exists():
-        clouds.append(("room_scan1.pcd", ROOM_SCAN, None))
-    for name, cloud, folder in clouds:
-        runs = {m: run_worker(m, cloud, work) for m in ("knn", "ours", "open3d")}
+        clouds.append(("room_scan1.pcd", ROOM_SCAN, None, args.repeats))
+    else:
+        print(f"{ROOM_SCAN} not found: no room_scan1 timing row", file=sys.stderr)
+    for name, cloud, folder, repeats in clouds:
+        runs = measure(cloud, work, repeats)
         timing_rows.append({
+            "repeats": repeats, "all_times_s": {m: runs[m]["all_times_s"] for m in METHODS},
+            "load_avg": {m: runs[m]["all_loads"] for m in METHODS}, "ours_warnings": runs["ours"]["warnings"],
             "cloud": name, "points": runs["ours"]["points"],
             "knn_s": runs["knn"]["time_s"], "ours_s": runs["ours"]["time_s"], "open3d_s": runs["open3d"]["time_s"],
             "ours_over_knn": runs["ours"]["time_s"] / runs["knn"]["time_s"],
             "ours_over_open3d": runs["ours"]["time_s"] / runs["open3d"]["time_s"],
             "ours_peak_mb": runs["ours"]["peak_rss_mb"], "open3d_peak_mb": runs["open3d"]["peak_rss_mb"],
             "ours_peak_mb_per_mpt": runs["ours"]["peak_rss_mb"] / (runs["ours"]["points"] / 1e6),
+            "ours_rss_before_mb": runs["ours"]["rss_before_mb"],
+            "ours_peak_above_start_mb_per_mpt": (runs["ours"]["peak_rss_mb"] - runs["ours"]["rss_before_mb"])
+            / (runs["ours"]["points"] / 1e6),
             "ours_stages_s": runs["ours"]["stages_s"], "open3d_stages_s": runs["open3d"]["stages_s"],
             "ours_warmup_s": runs["ours"]["warmup_s"], "ours_params": runs["ours"]["params"],
         })
@@ -205,23 +245,31 @@ def main() -> int:
                 "open3d": score(folder, runs["open3d"]["loops"], areas),
                 "open3d_boundary_points": runs["open3d"]["boundary_points"],
             })
-    print(f"\n{'cloud':<16} {'points':>9} {'kNN s':>7} {'ours s':>7} {'Open3D s':>9} {'ours/kNN':>8} "
-          f"{'ours/O3D':>8} {'ours MB':>8} {'MB/Mpt':>7} {'O3D MB':>7}")
+    print(f"\nOpen3D runs on the cloud tilted by {TILT_DEG} deg (it finds no boundary where normals are "
+          "exactly (0, 0, +-1)); its boundary points are rotated back before scoring.")
+    print(f"\n{'cloud':<16} {'points':>9} {'runs':>4} {'kNN s':>7} {'ours s':>7} {'Open3D s':>9} {'ours/kNN':>8} "
+          f"{'ours/O3D':>8} {'ours MB':>8} {'MB/Mpt':>7} {'+MB/Mpt':>7} {'O3D MB':>7} {'load':>5}")
     for r in timing_rows:
-        print(f"{r['cloud']:<16} {r['points']:>9} {r['knn_s']:>7.2f} {r['ours_s']:>7.2f} {r['open3d_s']:>9.2f} "
-              f"{r['ours_over_knn']:>8.2f} {r['ours_over_open3d']:>8.2f} {r['ours_peak_mb']:>8.0f} "
-              f"{r['ours_peak_mb_per_mpt']:>7.0f} {r['open3d_peak_mb']:>7.0f}")
+        load = max(max(pair[0][0], pair[1][0]) for pairs in r["load_avg"].values() for pair in pairs)
+        print(f"{r['cloud']:<16} {r['points']:>9} {r['repeats']:>4} {r['knn_s']:>7.2f} {r['ours_s']:>7.2f} "
+              f"{r['open3d_s']:>9.2f} {r['ours_over_knn']:>8.2f} {r['ours_over_open3d']:>8.2f} "
+              f"{r['ours_peak_mb']:>8.0f} {r['ours_peak_mb_per_mpt']:>7.0f} {r['ours_peak_above_start_mb_per_mpt']:>7.0f} "
+              f"{r['open3d_peak_mb']:>7.0f} {load:>5.2f}")
+    print("MB/Mpt: peak resident memory per million input points; +MB/Mpt: the same above the memory held "
+          "before the timed run (interpreter, libraries, compiled kernels).")
     print(f"\n{'cloud':<16} {'min m2':>7} {'ours R':>7} {'ours P':>7} {'ours F1':>8} {'O3D R':>7} {'O3D P':>7} "
-          f"{'O3D F1':>7} {'holes':>6} {'loops':>6} {'O3D loops':>9}")
+          f"{'O3D F1':>7} {'holes':>6} {'loops':>6} {'O3D loops':>9} {'target':>6}")
     for r in accuracy_rows:
         for area in r["min_areas_m2"]:
             o, b = r["ours"][f"{area:.3f}"], r["open3d"][f"{area:.3f}"]
+            target = ("met" if o["f1"] >= 0.85 and o["f1"] > b["f1"] else "missed") if area == r["min_areas_m2"][-1] else ""
             print(f"{r['cloud']:<16} {area:>7.3f} {o['recall']:>7.3f} {o['precision']:>7.3f} {o['f1']:>8.3f} "
                   f"{b['recall']:>7.3f} {b['precision']:>7.3f} {b['f1']:>7.3f} {o['eligible']:>6} {o['loops']:>6} "
-                  f"{b['loops']:>9}")
+                  f"{b['loops']:>9} {target:>6}")
     RESULTS.parent.mkdir(parents=True, exist_ok=True)
     RESULTS.write_text(json.dumps({
         "k": K, "open3d": {"max_nn": O3D_MAX_NN, "radius_spacings": O3D_RADIUS_SPACINGS, "tilt_deg": TILT_DEG},
+        "load_avg_end": os.getloadavg(), "cpu_count": os.cpu_count(),
         "timing": timing_rows, "accuracy": accuracy_rows,
     }, indent=1) + "\n")
     print(f"\nwritten {RESULTS}")
