@@ -48,3 +48,10 @@ def test_merge_keeps_original_and_adds_only_empty_voxels(wall) -> None:
     assert len(merged.points_m) - merged.added_count == len(wall.cloud_m)
     assert 0 < merged.added_count <= len(wall.truth_m)
     assert in_hole(merged.points_m[merged.added_mask]).mean() > 0.95
+
+
+def test_voxel_thin_keeps_the_first_point_of_every_voxel_as_a_sort_would() -> None:
+    points = np.random.default_rng(3).uniform(0.0, 1.0, (300_000, 3))
+    cells = np.floor((points - points.min(axis=0)) / 0.02).astype(np.int64)
+    _, first = np.unique(cells, axis=0, return_index=True)
+    assert voxel_thin(points, 0.02).tolist() == np.sort(first).tolist()

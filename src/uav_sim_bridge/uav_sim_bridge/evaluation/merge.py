@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 import numpy.typing as npt
 from scipy.spatial.transform import Rotation
@@ -69,70 +70,93 @@ class MappedScans:
     issues: tuple[str, ...]
 
 
-#: Voxels of the scan grid per axis on either side of its origin (21-bit packed keys).
-_GRID_HALF_M_PER_VOXEL = 2**20
 _GRID_SHIFT_VOXELS = 0.37
-_CHUNK_POINTS = 2_000_000
+
+#: Voxels per axis on either side of a voxel set's origin (21-bit packed keys).
+_HALF_VOXELS = 2**20
+_EMPTY = np.int64(-1)
+#: Fibonacci hashing: the top bits of key * 2^64 / golden ratio (as a wrapping int64) pick the slot.
+_GOLDEN = -7046029254386353131
 
 
-class _ScanGrid:
-    """Placed scan points thinned to one per voxel of a grid fixed at the first scan (first point wins).
+@numba.njit(cache=True, nogil=True)
+def _first_in_voxel(
+    points: npt.NDArray[np.float64], origin: npt.NDArray[np.float64], inv_voxel: float,
+    table: npt.NDArray[np.int64], fresh: npt.NDArray[np.bool_],
+) -> tuple[int, int]:  # pragma: no cover - compiled
+    """Insert each point's voxel key into the open-addressing ``table``; ``fresh[i]`` when it was new.
 
-    The grid is shifted off the first sensor position by a fraction of a voxel: walls and
-    floors often lie at round coordinates (a drone at rest is 0.1 m above the floor), and
-    noisy points on a voxel face would fill two layers.
-    Points are thinned per chunk of about two million and once more at the end, so memory
-    follows the thinned size and each point is sorted about twice.
+    Returns (keys inserted, points outside the key range).
+    """
+    mask = table.size - 1
+    shift = 64 - int(np.log2(table.size))
+    inserted = 0
+    outside = 0
+    limit = 2 * 1048576
+    for i in range(points.shape[0]):
+        cx = int(np.floor((points[i, 0] - origin[0]) * inv_voxel))
+        cy = int(np.floor((points[i, 1] - origin[1]) * inv_voxel))
+        cz = int(np.floor((points[i, 2] - origin[2]) * inv_voxel))
+        if cx < 0 or cy < 0 or cz < 0 or cx >= limit or cy >= limit or cz >= limit:
+            outside += 1
+            continue
+        key = (cx << 42) | (cy << 21) | cz
+        slot = ((key * _GOLDEN) >> shift) & mask
+        while True:
+            held = table[slot]
+            if held == -1:
+                table[slot] = key
+                fresh[i] = True
+                inserted += 1
+                break
+            if held == key:
+                break
+            slot = (slot + 1) & mask
+    return inserted, outside
+
+
+class _VoxelSet:
+    """The voxels (edge ``voxel_m``, grid fixed at ``origin_m``) that points have fallen in so far.
+
+    :meth:`add` tells, per point, whether it is the first in its voxel: one hash-set pass, no
+    sort; the set grows as needed and spans 2^20 voxels on either side of the origin.
     """
 
-    def __init__(self, voxel_m: float, anchor_m: npt.NDArray[np.float64], thin: bool) -> None:
-        self.voxel_m = voxel_m
-        self.origin_m = anchor_m - (_GRID_HALF_M_PER_VOXEL + _GRID_SHIFT_VOXELS) * voxel_m
-        self.thin = thin
-        self.points: list[npt.NDArray[np.float64]] = []
-        self.index: list[npt.NDArray[np.int64]] = []
-        self.keys: list[npt.NDArray[np.int64]] = []
-        self.pending: list[tuple[npt.NDArray[np.float64], int]] = []
-        self.pending_count = 0
+    def __init__(self, voxel_m: float, origin_m: npt.NDArray[np.float64]) -> None:
+        self.inv_voxel = 1.0 / voxel_m
+        self.origin_m = np.asarray(origin_m, dtype=np.float64) - _HALF_VOXELS * voxel_m
+        self.table = np.full(1 << 16, _EMPTY, dtype=np.int64)
+        self.count = 0
         self.outside = 0
 
-    def add(self, points_m: npt.NDArray[np.float64], scan: int) -> None:
-        """Queue one scan's map points; thin when a chunk is full."""
-        self.pending.append((points_m, scan))
-        self.pending_count += len(points_m)
-        if self.pending_count >= _CHUNK_POINTS:
-            self._flush()
+    def add(self, points_m: npt.NDArray[np.float64]) -> npt.NDArray[np.bool_]:
+        """Mark the points that are the first in their voxel; their voxels join the set."""
+        pts = np.ascontiguousarray(points_m, dtype=np.float64).reshape(-1, 3)
+        if 2 * (self.count + len(pts)) > self.table.size:
+            self._grow(2 * (self.count + len(pts)))
+        fresh = np.zeros(len(pts), dtype=np.bool_)
+        inserted, outside = _first_in_voxel(pts, self.origin_m, self.inv_voxel, self.table, fresh)
+        self.count += inserted
+        self.outside += outside
+        return fresh
 
-    def _flush(self) -> None:
-        if not self.pending:
-            return
-        pts = np.concatenate([p for p, _ in self.pending])
-        idx = np.concatenate([np.full(len(p), s, dtype=np.int64) for p, s in self.pending])
-        self.pending, self.pending_count = [], 0
-        cells = np.floor((pts - self.origin_m) / self.voxel_m).astype(np.int64)
-        inside = np.all((cells >= 0) & (cells < 2 * _GRID_HALF_M_PER_VOXEL), axis=1)
-        self.outside += int((~inside).sum())
-        pts, idx, cells = pts[inside], idx[inside], cells[inside]
-        keys = (cells[:, 0] << 42) | (cells[:, 1] << 21) | cells[:, 2]
-        if self.thin:
-            _, first = np.unique(keys, return_index=True)
-            first.sort()
-            pts, idx, keys = pts[first], idx[first], keys[first]
-        self.points.append(pts)
-        self.index.append(idx)
-        self.keys.append(keys)
+    def _grow(self, needed: int) -> None:
+        keys = self.table[self.table != _EMPTY]
+        size = 1 << int(np.ceil(np.log2(max(needed, 2))))
+        self.table = np.full(size, _EMPTY, dtype=np.int64)
+        if len(keys):
+            _reinsert(keys, self.table)
 
-    def result(self) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.int64], int]:
-        """Thinned points (M x 3), the scan each came from, and how many fell outside the grid."""
-        self._flush()
-        if not self.points:
-            return np.zeros((0, 3)), np.zeros(0, np.int64), self.outside
-        pts, idx = np.concatenate(self.points), np.concatenate(self.index)
-        if self.thin and len(self.points) > 1:
-            _, first = np.unique(np.concatenate(self.keys), return_index=True)
-            first.sort()
-            pts, idx = pts[first], idx[first]
-        return pts, idx, self.outside
+
+@numba.njit(cache=True, nogil=True)
+def _reinsert(keys: npt.NDArray[np.int64], table: npt.NDArray[np.int64]) -> None:  # pragma: no cover - compiled
+    mask = table.size - 1
+    shift = np.uint64(64 - int(np.log2(table.size)))
+    for key in keys:
+        slot = ((key * _GOLDEN) >> shift) & mask
+        while table[slot] != -1:
+            slot = (slot + 1) & mask
+        table[slot] = key
 
 
 def scans_to_map(recording: Recording, config: MergeConfig) -> MappedScans:
@@ -158,17 +182,30 @@ def scans_to_map(recording: Recording, config: MergeConfig) -> MappedScans:
     body = Rotation.from_quat(quats).as_matrix()
     used = np.flatnonzero(valid)
     sensors = np.einsum("nij,j->ni", body[used], mount_t) + positions[used]
-    grid = _ScanGrid(config.voxel_m, sensors[0] if len(sensors) else np.zeros(3), config.thin_scans)
+    # grid shifted off the first sensor position: walls and floors often lie at round
+    # coordinates (a drone at rest is 0.1 m above the floor), and noisy points on a voxel
+    # face would fill two layers
+    anchor = sensors[0] if len(sensors) else np.zeros(3)
+    grid = _VoxelSet(config.voxel_m, anchor - _GRID_SHIFT_VOXELS * config.voxel_m)
+    kept: list[npt.NDArray[np.float64]] = []
+    kept_scan: list[npt.NDArray[np.int64]] = []
     for i in used:
         pts = np.asarray(scans[i].points_sensor, dtype=np.float64)
         if config.min_range_m > 0 and len(pts):
             pts = pts[np.einsum("ij,ij->i", pts, pts) >= config.min_range_m**2]
         if len(pts):
             rot = body[i] @ mount
-            grid.add(pts @ rot.T + (body[i] @ mount_t + positions[i]), int(i))
-    kept_points, kept_index, outside = grid.result()
-    if outside:
-        issues.append(f"{outside} scan points lie over {_GRID_HALF_M_PER_VOXEL * config.voxel_m / 1000:.0f} km from the first scan; left out")
+            placed = pts @ rot.T + (body[i] @ mount_t + positions[i])
+            if config.thin_scans:
+                placed = placed[grid.add(placed)]
+            kept.append(placed)
+            kept_scan.append(np.full(len(placed), i, dtype=np.int64))
+    kept_points = np.concatenate(kept) if kept else np.zeros((0, 3))
+    kept_index = np.concatenate(kept_scan) if kept_scan else np.zeros(0, np.int64)
+    if grid.outside:
+        issues.append(
+            f"{grid.outside} scan points lie over {_HALF_VOXELS * config.voxel_m / 1000:.0f} km from the first scan; left out"
+        )
     return MappedScans(
         points_map=kept_points.reshape(-1, 3),
         scan_index=kept_index,
@@ -177,13 +214,6 @@ def scans_to_map(recording: Recording, config: MergeConfig) -> MappedScans:
         scans_without_pose=missing,
         issues=tuple(issues),
     )
-
-
-def _voxel_keys(points: npt.NDArray[np.float64], voxel_m: float, origin: npt.NDArray[np.float64]) -> npt.NDArray[np.int64]:
-    """One integer key per voxel; ``origin`` is at or below every point on each axis."""
-    cells = ((points - origin) * (1.0 / voxel_m)).astype(np.int64)
-    dims = cells.max(axis=0) + 1 if len(cells) else np.ones(3, np.int64)
-    return (cells[:, 0] * dims[1] + cells[:, 1]) * dims[2] + cells[:, 2]
 
 
 def cloud_spacing_m(points_m: npt.NDArray[np.float64], sample: int = 20_000, seed: int = 0) -> float:
@@ -202,9 +232,7 @@ def voxel_thin(points: npt.NDArray[np.float64], voxel_m: float) -> npt.NDArray[n
     """Indices of the first point in each occupied voxel of edge ``voxel_m`` (sorted)."""
     if len(points) == 0:
         return np.zeros(0, np.int64)
-    keys = _voxel_keys(points, voxel_m, points.min(axis=0))
-    _, first = np.unique(keys, return_index=True)
-    return np.sort(first).astype(np.int64)
+    return np.flatnonzero(_VoxelSet(voxel_m, points.min(axis=0)).add(points)).astype(np.int64)
 
 
 @dataclass(frozen=True)
@@ -228,15 +256,9 @@ def merge_with_cloud(
     added_m = np.asarray(added_m, dtype=np.float64).reshape(-1, 3)
     if len(added_m) == 0:
         return MergedCloud(original_m.copy(), np.zeros(len(original_m), dtype=bool))
-    both = np.concatenate([original_m, added_m])
-    keys = _voxel_keys(both, voxel_m, both.min(axis=0))
-    occupied = np.unique(keys[: len(original_m)])
-    added_keys = keys[len(original_m):]
-    fresh = ~np.isin(added_keys, occupied, assume_unique=False)
-    candidates = np.flatnonzero(fresh)
-    _, first = np.unique(added_keys[candidates], return_index=True)
-    keep = np.sort(candidates[first])
-    points = np.concatenate([original_m, added_m[keep]])
+    voxels = _VoxelSet(voxel_m, np.minimum(original_m.min(axis=0, initial=np.inf), added_m.min(axis=0)))
+    voxels.add(original_m)
+    points = np.concatenate([original_m, added_m[voxels.add(added_m)]])
     mask = np.zeros(len(points), dtype=bool)
     mask[len(original_m):] = True
     return MergedCloud(points, mask)
