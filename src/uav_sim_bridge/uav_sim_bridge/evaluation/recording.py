@@ -157,6 +157,13 @@ def pointcloud2_xyz(msg: Any) -> npt.NDArray[np.float32]:
         if f.datatype not in _POINTFIELD_DTYPES:
             raise RecordingError(f"PointCloud2 field {axis} has unknown datatype {f.datatype}")
         formats[axis] = (order + _POINTFIELD_DTYPES[f.datatype], int(f.offset))
+    raw = np.asarray(msg.data, dtype=np.uint8)
+    row_step = int(msg.row_step)
+    if int(msg.height) > 1 and row_step != step * int(msg.width):
+        rows = raw[: row_step * int(msg.height)].reshape(int(msg.height), row_step)
+        raw = np.ascontiguousarray(rows[:, : step * int(msg.width)]).ravel()
+    if len(raw) < count * step:
+        raise RecordingError(f"PointCloud2 data holds {len(raw)} bytes for {count} points of {step}")
     dtype = np.dtype(
         {
             "names": list(formats),
@@ -165,15 +172,12 @@ def pointcloud2_xyz(msg: Any) -> npt.NDArray[np.float32]:
             "itemsize": step,
         }
     )
-    raw = np.asarray(msg.data, dtype=np.uint8)
-    row_step = int(msg.row_step)
-    if int(msg.height) > 1 and row_step != step * int(msg.width):
-        rows = raw[: row_step * int(msg.height)].reshape(int(msg.height), row_step)
-        raw = np.ascontiguousarray(rows[:, : step * int(msg.width)]).ravel()
-    if len(raw) < count * step:
-        raise RecordingError(f"PointCloud2 data holds {len(raw)} bytes for {count} points of {step}")
-    arr = np.frombuffer(raw[: count * step].tobytes(), dtype=dtype, count=count)
-    xyz = np.column_stack([arr["x"], arr["y"], arr["z"]]).astype(np.float32)
+    arr = np.frombuffer(raw, dtype=dtype, count=count)
+    xyz = np.empty((count, 3), dtype=np.float32)
+    for column, axis in enumerate(("x", "y", "z")):
+        xyz[:, column] = arr[axis]
+    if np.isfinite(xyz).all():
+        return xyz
     return xyz[np.isfinite(xyz).all(axis=1)]
 
 
