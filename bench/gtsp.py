@@ -138,7 +138,8 @@ def write_partial(name: str, args: argparse.Namespace, rows: list[dict]) -> None
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--limit", type=float, default=30.0, help="seconds per run (default 30)")
+    parser.add_argument("--limit", type=float, default=None,
+                        help="seconds per run (default 30, or 1 with --viewpoints)")
     parser.add_argument("--seeds", type=int, default=3, help="seeds per instance (default 3)")
     parser.add_argument("--subset", default="all",
                         help="'all', 'n<=N', or comma-separated instance names")
@@ -153,9 +154,11 @@ def main() -> int:
     parser.add_argument("--viewpoint-sizes", default="30x20,60x50,100x60,150x100",
                         help="MxS list: M clusters of S viewpoints")
     parser.add_argument("--long-runs", type=int, default=10, help="reference runs (default 10)")
-    parser.add_argument("--long-limit", type=float, default=10.0,
-                        help="seconds per reference run (default 10)")
+    parser.add_argument("--long-limit", type=float, default=20.0,
+                        help="seconds per reference run (default 20)")
     args = parser.parse_args()
+    if args.limit is None:
+        args.limit = 1.0 if args.viewpoints else 30.0
     if args.viewpoints:
         warm_up()
         return run_viewpoints(args)
