@@ -10,7 +10,8 @@ Cost matrix: the planner's candidates (dense sampling) for the scene's truth hol
 subsets of ``--sizes`` viewpoints, the all-pairs matrix by the old roadmap planner (commit
 ``OLD_REV``, loaded from git, on the current grid) and by the current one in the same run:
 wall and CPU seconds beside the load average, the relative difference on the pairs both join,
-and whether each sampled matrix entry is the length of the leg ``plan`` flies.
+and, for 200 sampled pairs around obstacles, whether each matrix entry (old and new) is the
+length of the leg ``plan`` flies.
 Recording: a publisher process sends 64 x 1024 scans at 10 Hz x the speed factor to a
 ``scan_recorder_node`` process; published vs recorded, write throughput, and a run killed with
 SIGKILL then recovered.
@@ -242,6 +243,8 @@ def bench_cost_matrix(scene: Path, sizes: list[int], seed: int) -> dict[str, Any
         detour = np.argwhere(np.triu(new > euclid + 1e-9) & (new < unreachable))
         sample = detour[rng.permutation(len(detour))[:200]]
         flown = [planner.plan(pts[i], pts[j]) for i, j in sample]
+        old_flown = np.array([old_planner.plan(pts[i], pts[j]).length_m for i, j in sample])
+        old_gap = old[sample[:, 0], sample[:, 1]] - old_flown
         row = {
             "viewpoints": len(pts), "old": old_t, "new": new_t,
             "speedup_wall": round(old_t["wall_s"] / max(new_t["wall_s"], 1e-9), 1),
@@ -259,6 +262,8 @@ def bench_cost_matrix(scene: Path, sizes: list[int], seed: int) -> dict[str, Any
             "sampled_legs_max_abs_cost_minus_flown_m": float(max(
                 (abs(new[i, j] - leg.length_m) for (i, j), leg in zip(sample, flown, strict=True)), default=0.0)),
             "sampled_legs_all_free": bool(all(grid.segments_free(leg.points_m[:-1], leg.points_m[1:]).all() for leg in flown)),
+            "old_sampled_legs_cost_below_flown": int((old_gap < -1e-6).sum()),
+            "old_sampled_legs_max_flown_over_cost_m": round(float(max(0.0, -old_gap.min(initial=0.0))), 3),
         }
         out["sizes"].append(row)
         print(f"{len(pts):5d} viewpoints: old {old_t['wall_s']:7.2f} s wall {old_t['cpu_s']:7.2f} s cpu | new "
