@@ -16,6 +16,10 @@ class DetectorConfig:
 
     ``epsilon_m`` and ``min_hole_radius_m`` are derived from the measured point spacing (median
     nearest-neighbour distance) when left ``None``; the chosen values are reported in the result.
+
+    "Measured" below: hole F1 of ``uav_sim_bridge.scene.scoring`` on the church scene, seeds 0-4,
+    holes of at least pi r_min^2, as mean / worst seed, changing that one field from these
+    defaults (which give 0.782 / 0.757).
     """
 
     #: K of the K-nearest-neighbour part of the neighbourhood (eq. 3.1).
@@ -29,7 +33,7 @@ class DetectorConfig:
     #: Neighbours (nearest first) of the local normals that sheet separation compares; 0 turns
     #: it off (the paper's neighbourhood). Beyond the paper: edges between two parallel sheets
     #: (both faces of a thin board) are removed before the criteria (see sheet_separation).
-    #: Measured (scenes seeds 0-4, min area pi r_min^2): mean F1 0.745 without, 0.787 with.
+    #: Measured: 0 gives 0.746 / 0.658.
     sheet_normal_neighbours: int = 8
     #: Sheets are parallel when their local normals' |cosine| is at least this.
     sheet_parallel_cosine: float = 0.5
@@ -39,6 +43,7 @@ class DetectorConfig:
     #: sigma of the Gaussian weights of eq. 3.5-3.7 as a multiple of r_p. The paper's 1/3, with
     #: g = exp(-d^2/sigma^2), puts nearly all weight on the nearest neighbour: interior points of a
     #: jittered grid then score Pi_mu 0.4-0.8 and Pi_Boundary ~1; sigma = r_p separates them.
+    #: Measured: 1/3 gives 0.632 / 0.583.
     gaussian_sigma_factor: float = 1.0
     #: Weight of the angle criterion (eq. 3.10).
     weight_angle: float = 0.5
@@ -49,7 +54,10 @@ class DetectorConfig:
     #: Boundary probability a point needs to become a boundary candidate (sec. 3.3).
     probability_threshold: float = 0.5
     #: Coherence test (sec. 3.3.1): "both" gap-bounding neighbours must be candidates (the paper),
-    #: or "either" of them (keeps boundaries whose band has single missing points).
+    #: or "either" of them (keeps boundaries whose band has single missing points). With "both",
+    #: a gap-bounding neighbour one row inside a jittered band drops the point, and the sweeps
+    #: unravel whole bands. Measured: "both" 0.244 / 0.159 (one sweep only: 0.380 / 0.328), no
+    #: coherence at all 0.756 / 0.741 ("either" removes spurious loops).
     coherence_rule: str = "either"
     #: Neighbours (nearest first) used by the coherence angular-gap test (sec. 3.3.1); 0: all.
     coherence_neighbours: int = 0
@@ -61,11 +69,12 @@ class DetectorConfig:
     #: Boundary points closer than this multiple of the spacing are joined by a spanning-graph
     #: edge even when they are not neighbours (beyond the paper; 0: the paper's graph). It
     #: bridges the short runs of missed boundary points where a hole meets a crease, so the band
-    #: still closes a loop. Measured (bench/detect.py scenes, seeds 0-4, min area pi r_min^2):
-    #: mean F1 0.709 without, 0.745 at 6 (0.745 at 8 with lower precision on 3 seeds).
+    #: still closes a loop. Measured: 0 gives 0.698 / 0.623, 8 gives 0.776 / 0.757.
     bridge_spacing_factor: float = 6.0
     #: Loops kept per spanning-graph component: 1 is the paper's (the longest); 0 keeps every
     #: admissible loop sharing at most loop_overlap_fraction of its points with longer ones.
+    #: Neighbouring holes (the floor between two pews and the pew faces) share one boundary
+    #: component. Measured: 1 gives 0.705 / 0.634.
     max_loops_per_component: int = 0
     #: Largest share of a loop's points that may already belong to a longer kept loop.
     loop_overlap_fraction: float = 0.2
@@ -77,8 +86,9 @@ class DetectorConfig:
     exclude_outer_boundaries: bool = True
     #: A loop is an outer border when the mean cosine between its points' empty side and their
     #: direction to its centroid (both on the tangent plane) is below this. An outer border is
-    #: near -1; holes spanning several surfaces give mixed signs: with 0, the test dropped true
-    #: loops (scenes seeds 0-4: mean F1 0.709 with 0, 0.745 with -0.6, no hole lost).
+    #: near -1; holes spanning several surfaces give mixed signs. Measured: 0 gives
+    #: 0.756 / 0.725, no outer-border test 0.787 / 0.768 (it drops the loop around a missing
+    #: table top, which looks like the outer border of a disc), -0.6 keeps a plate's border out.
     outer_boundary_cosine: float = -0.6
     #: Points closer than this are one point (duplicate removal before the neighbourhood).
     duplicate_tolerance_m: float = 1e-7
