@@ -57,6 +57,11 @@ def test_flight_fills_truth_holes_and_report_comes_from_the_recording(
     was = {h.hole_id: h.fill_fraction for h in before.holes}
     now_filled = [h for h in report["truth"]["holes"] if h["reachable_area_m2"] > 0.05 and h["fill_fraction"] >= 0.5]
     assert any(was[h["id"]] < 0.1 for h in now_filled), "no truth hole went from open to at least half filled"
+    losses = report["truth"]["loss_attribution"]
+    assert losses["occlusion_checked"]
+    assert sum(losses["lost_m2"].values()) == pytest.approx(
+        report["truth"]["reachable_area_m2"] - report["truth"]["filled_area_m2"], abs=1e-6
+    )
 
     recording = read_recording(round_1["recording"])
     assert {s.frame_id for s in recording.scans} == {"lidar"}

@@ -293,8 +293,8 @@ def attribute_losses(
     if len(planned) != len(detected_loops):
         raise ValueError(f"{len(planned)} planned flags for {len(detected_loops)} loops")
     inside = inside_loops(pts, detected_loops, depth_window_m)
-    detected = inside.any(axis=1)
-    in_planned = inside[:, np.asarray(planned, dtype=bool)].any(axis=1)
+    detected = np.asarray(inside.any(axis=1), dtype=bool)
+    in_planned = np.asarray(inside[:, np.asarray(planned, dtype=bool)].any(axis=1), dtype=bool)
     positions = scan_positions_m[voxel_thin(scan_positions_m, reach.position_voxel_m)] if len(scan_positions_m) else scan_positions_m
     normals = truth.normals[open_idx] if truth.normals is not None else None
     seeable = (
