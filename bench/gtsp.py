@@ -90,8 +90,16 @@ def run_viewpoints(args: argparse.Namespace) -> int:
     """Viewpoint-sized instances: short runs against the best of ``--long-runs`` long runs."""
     rows = []
     references = []
+    earlier = {}
+    if args.reference_from:
+        doc = json.loads(Path(args.reference_from).read_text())
+        for ref in doc["references"]:
+            earlier[ref["instance"]] = list(ref["long_run_costs"])
+        for run in doc["runs"]:
+            earlier.setdefault(run["instance"], []).append(run["cost"])
     print(f"viewpoint instances: {args.limit:g} s runs vs best of {args.long_runs} runs of "
-          f"{args.long_limit:g} s; load average {os.getloadavg()}")
+          f"{args.long_limit:g} s" + (f" and the runs of {args.reference_from}" if earlier else "")
+          + f"; load average {os.getloadavg()}")
     print(f"{'instance':12s} {'reference':>10s} {'seed':>4s} {'cost':>10s} {'gap%':>7s} "
           f"{'ttb_s':>6s} {'to_ref_s':>8s}")
     for spec in args.viewpoint_sizes.split(","):
@@ -100,9 +108,12 @@ def run_viewpoints(args: argparse.Namespace) -> int:
         long_costs = [solve(instance, SolverConfig(time_limit_s=args.long_limit,
                                                    seed=100 + s)).cost
                       for s in range(args.long_runs)]
-        ref = min(long_costs)
+        before = earlier.get(instance.name, [])
+        ref = min(long_costs + before)
         references.append({"instance": instance.name, "reference": ref,
-                           "long_run_costs": long_costs, "load_avg": os.getloadavg()})
+                           "long_run_costs": long_costs,
+                           "best_earlier_cost": min(before) if before else None,
+                           "load_avg": os.getloadavg()})
         for seed in range(args.seeds):
             res = solve(instance, SolverConfig(time_limit_s=args.limit, seed=seed))
             gap = 100.0 * (res.cost / ref - 1.0)
@@ -116,10 +127,11 @@ def run_viewpoints(args: argparse.Namespace) -> int:
                   f"{res.time_to_best_s:6.2f} "
                   f"{'-' if to_ref is None else f'{to_ref:.2f}':>8s}", flush=True)
     summary = {"limit_s": args.limit, "long_runs": args.long_runs,
-               "long_limit_s": args.long_limit,
+               "long_limit_s": args.long_limit, "reference_from": args.reference_from,
                "mean_gap_pct": statistics.fmean(r["gap_pct"] for r in rows),
                "runs_at_reference": sum(1 for r in rows if r["gap_pct"] <= 1e-9),
-               "runs": len(rows), "load_avg_end": os.getloadavg()}
+               "runs": len(rows), "cpus": sorted(os.sched_getaffinity(0)),
+               "load_avg_end": os.getloadavg()}
     print(json.dumps(summary, indent=2))
     out = ROOT / "bench" / "results" / f"{args.name}.json"
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -156,6 +168,9 @@ def main() -> int:
     parser.add_argument("--long-runs", type=int, default=10, help="reference runs (default 10)")
     parser.add_argument("--long-limit", type=float, default=20.0,
                         help="seconds per reference run (default 20)")
+    parser.add_argument("--reference-from", default=None,
+                        help="earlier --viewpoints JSON whose long and short runs also bound the "
+                             "reference (best of all)")
     args = parser.parse_args()
     if args.limit is None:
         args.limit = 1.0 if args.viewpoints else 30.0

@@ -12,7 +12,7 @@ import pytest
 from gtsp_solver.errors import InfeasibleError
 from gtsp_solver.instance import GtspInstance
 from gtsp_solver.local_search import cluster_optimize
-from gtsp_solver.solver import SolverConfig, _prepare, solve
+from gtsp_solver.solver import SolverConfig, _anneal, _Memetic, _prepare, solve
 from gtsp_solver.tsplib import read_gtsp
 
 from .conftest import random_instance
@@ -127,23 +127,63 @@ def test_reaches_best_known_on_gtsplib_40d198(gtsplib: Path) -> None:
 
 @pytest.mark.parametrize("field", [{"time_limit_s": 0.0}, {"population_size": 1},
                                    {"mutation": "flip"}, {"ruin_fraction": 0.0},
-                                   {"co_window": -1}, {"ruin_near": -1}])
+                                   {"co_window": -1}, {"ruin_near": -1},
+                                   {"anneal_fraction": 1.0}, {"anneal_temperature": 0.0}])
 def test_config_rejects_bad_values(field: dict[str, object]) -> None:
     with pytest.raises(ValueError, match=next(iter(field))):
         SolverConfig(**field)  # type: ignore[arg-type]
 
 
-def test_large_clusters_take_the_seeded_path_and_reach_the_optimum() -> None:
-    rng = np.random.default_rng(5)
-    pts = (rng.random((6, 1, 3)) * 10.0 + rng.normal(0.0, 1.0, (6, 12, 3))).reshape(-1, 3)
-    clusters = tuple(np.arange(12 * k, 12 * k + 12) for k in range(6))
-    instance = GtspInstance(clusters=clusters, coords=pts)
+def _optimum_by_co(instance: GtspInstance) -> float:
+    """Optimum over every cluster order (cluster 0 first), each with its optimal nodes by CO."""
     model = _prepare(instance)
     best = math.inf
-    for order in itertools.permutations(range(1, 6)):
-        t = np.array([clusters[k][0] for k in (0, *order)])
+    for order in itertools.permutations(range(1, instance.n_clusters)):
+        t = np.array([instance.clusters[k][0] for k in (0, *order)])
         opt = cluster_optimize(model.D, model.X, model.XM, model.zin, t, model.members,
                                model.offsets, model.cluster_of)
         best = min(best, instance.tour_cost(opt))
-    result = solve(instance, SolverConfig(max_generations=5, population_size=6))
-    assert result.cost == pytest.approx(best)
+    return best
+
+
+def _large_cluster_instance(seed: int, m: int = 6) -> GtspInstance:
+    """m clusters of 12 3D points (blobs of 1 around random centres in a 10 m cube)."""
+    rng = np.random.default_rng(seed)
+    pts = (rng.random((m, 1, 3)) * 10.0 + rng.normal(0.0, 1.0, (m, 12, 3))).reshape(-1, 3)
+    return GtspInstance(clusters=tuple(np.arange(12 * k, 12 * k + 12) for k in range(m)),
+                        coords=pts)
+
+
+@pytest.mark.parametrize("anneal_fraction", [0.0, 0.7])
+def test_large_clusters_take_the_seeded_path_and_reach_the_optimum(
+        anneal_fraction: float) -> None:
+    instance = _large_cluster_instance(5)
+    result = solve(instance, SolverConfig(max_generations=5, population_size=6,
+                                          anneal_fraction=anneal_fraction))
+    assert result.cost == pytest.approx(_optimum_by_co(instance))
+
+
+@pytest.mark.parametrize("seed", [0, 6, 11])
+def test_annealed_phase_alone_leaves_a_local_optimum_for_the_optimum(seed: int) -> None:
+    instance = _large_cluster_instance(seed, m=8)
+    optimum = _optimum_by_co(instance)
+    run = _Memetic(_prepare(instance), SolverConfig(seed=2))
+    run.focused = True
+    t = run.improve(run.seed_tour())
+    assert run.cost(t) > optimum + 1e-9
+    trace: list[tuple[float, float]] = []
+    best_t, best_c = _anneal(run, t, run.cost(t), time.perf_counter(), 60, -math.inf, trace)
+    instance.check_tour(best_t.tolist())
+    assert best_c == pytest.approx(run.cost(best_t))
+    assert best_c == pytest.approx(optimum)
+    assert trace[-1][1] == best_c
+
+
+def test_annealed_phase_is_deterministic_for_a_seed() -> None:
+    instance = _large_cluster_instance(9)
+    cfg = SolverConfig(max_generations=4, population_size=5, seed=3, anneal_fraction=0.9)
+    a = solve(instance, cfg)
+    b = solve(instance, cfg)
+    instance.check_tour(a.tour.nodes)
+    assert a.tour == b.tour
+    assert [c for _, c in a.trace] == [c for _, c in b.trace]

@@ -39,7 +39,10 @@ class SolverConfig:
     ``stall_generations`` without gain the population restarts (keeping the best if
     ``keep_best_on_restart``). On instances with large clusters (viewpoints) the local search
     runs CO only within ``co_window`` positions of what changed (0: over the whole tour) and a
-    ruined cluster is reinserted only beside its ``ruin_near`` nearest clusters (0: anywhere).
+    ruined cluster is reinserted only beside its ``ruin_near`` nearest clusters (0: anywhere);
+    there the first ``anneal_fraction`` of the run (with ``max_generations``: that fraction of
+    its ``population_size`` children) follows one annealed trajectory (``anneal_temperature``
+    mean edges, see ``_anneal``) before the population takes over.
     """
 
     time_limit_s: float = 10.0
@@ -56,6 +59,8 @@ class SolverConfig:
     mutation: str = "ruin"
     co_window: int = 3
     ruin_near: int = 12
+    anneal_fraction: float = 0.7
+    anneal_temperature: float = 0.01
     max_generations: int | None = None
     target_cost: float | None = None
 
@@ -85,6 +90,11 @@ class SolverConfig:
             raise ValueError(f"ruin_near must be >= 0, got {self.ruin_near}")
         if self.neighbors < 1:
             raise ValueError(f"neighbors must be >= 1, got {self.neighbors}")
+        if not 0.0 <= self.anneal_fraction < 1.0:
+            raise ValueError(f"anneal_fraction must be in [0, 1), got {self.anneal_fraction}")
+        if not self.anneal_temperature > 0:
+            raise ValueError(f"anneal_temperature must be positive, got "
+                             f"{self.anneal_temperature}")
         if self.max_generations is not None and self.max_generations < 0:
             raise ValueError(f"max_generations must be >= 0, got {self.max_generations}")
 
@@ -341,6 +351,38 @@ class _Memetic:
         return int(cand[np.argmin(costs[cand])])
 
 
+def _anneal(run: _Memetic, t: np.ndarray, c: float, t0: float, budget: int | None,
+            target: float, trace: list[tuple[float, float]]) -> tuple[np.ndarray, float]:
+    """Single-trajectory phase (GLNS-like, Smith and Imeson 2017): a ruin-and-recreate child of
+    the current tour, polished by local search, replaces it by the Metropolis rule at a
+    temperature of ``anneal_temperature`` mean edges cooled geometrically to a hundredth, for
+    ``anneal_fraction`` of the time limit or ``budget`` children (on large clusters one
+    trajectory climbs faster than a population of a few tours). Returns the best tour and
+    cost; appends its improvements to ``trace``."""
+    cfg = run.config
+    eps = run.model.eps
+    span = cfg.anneal_fraction * cfg.time_limit_s
+    temp0 = cfg.anneal_temperature * c / run.m
+    best_t, best_c = t, c
+    done = 0
+    while True:
+        if budget is None:
+            frac = (time.perf_counter() - t0) / span
+        else:
+            frac = done / budget if budget else 1.0
+        if frac >= 1.0 or best_c <= target:
+            return best_t, best_c
+        child = run.improve(run.ruin(t), t)
+        cc = run.cost(child)
+        done += 1
+        temp = temp0 * 0.01 ** frac
+        if cc < c - eps or run.rng.random() < math.exp(-(cc - c) / temp):
+            t, c = child, cc
+            if c < best_c - eps:
+                best_t, best_c = t, c
+                trace.append((time.perf_counter() - t0, best_c))
+
+
 def _finish(instance: GtspInstance, model: _Model, t: np.ndarray) -> Tour:
     """Map a kernel tour back to the instance: drop the dummy, begin at the start node."""
     seq = [int(v) for v in t]
@@ -383,6 +425,10 @@ def solve(instance: GtspInstance, config: SolverConfig | None = None) -> SolveRe
         pop_size = int(np.clip(cfg.time_limit_s / (_SEARCHES_PER_MEMBER * t_ls), 4,
                                cfg.population_size))
     n_elite = max(1, round(cfg.elite_fraction * pop_size))
+    if grow_from_seed and cfg.anneal_fraction > 0:
+        budget = (None if cfg.max_generations is None
+                  else round(cfg.anneal_fraction * cfg.max_generations * pop_size))
+        best_t, best_c = _anneal(run, best_t, best_c, t0, budget, target, trace)
 
     def out_of_budget() -> bool:
         if cfg.max_generations is not None:
