@@ -88,3 +88,11 @@ def test_loop_stops_after_max_rounds(tmp_path: Path, wall) -> None:
     result = run_closed_loop(graph, tmp_path / "cloud.ply", wall.cloud_m, tmp_path, LoopConfig(max_rounds=2))
     assert len(result.rounds) == 2 and result.stop_reason == "2 rounds flown"
     assert "truth" not in result.to_dict()
+
+
+def test_a_second_run_in_the_same_folder_replaces_the_recordings(tmp_path: Path, wall) -> None:
+    write_ply(tmp_path / "cloud.ply", wall.cloud_m)
+    for _ in range(2):
+        graph = FakeGraph(wall.truth_m, [1.0])
+        result = run_closed_loop(graph, tmp_path / "cloud.ply", wall.cloud_m, tmp_path, LoopConfig(max_rounds=1))
+        assert not result.failed and result.rounds[0].evaluation is not None

@@ -36,3 +36,15 @@ def test_every_graph_node_has_a_params_section() -> None:
 def test_missing_cloud_exits_2(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["launch", "--cloud", str(tmp_path / "none.ply"), "--mesh", str(tmp_path)]) == 2
     assert "does not exist" in capsys.readouterr().err
+
+
+def test_free_udp_ports_are_distinct_bindable_and_outside_the_ephemeral_range() -> None:
+    import socket
+
+    from uav_sim_bridge.evaluation.launcher import free_udp_ports
+
+    ports = free_udp_ports(3, seed=1)
+    assert len(set(ports)) == 3 and all(p < 32768 for p in ports)
+    for port in ports:
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
+            sock.bind(("0.0.0.0", port))

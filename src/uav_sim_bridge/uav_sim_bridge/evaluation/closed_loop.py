@@ -8,9 +8,10 @@ number of a round is recomputed from that round's recording.
 
 from __future__ import annotations
 
+import shutil
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Protocol
 
@@ -22,6 +23,7 @@ from uav_sim_bridge.evaluation.coverage import TruthCoverage, TruthSamples, trut
 from uav_sim_bridge.evaluation.errors import EvaluationError
 from uav_sim_bridge.evaluation.evaluator import DetectedLoop, Evaluation, EvaluationConfig, evaluate_recording
 from uav_sim_bridge.evaluation.loss_attribution import LossAttribution, SensorReach, attribute_losses
+from uav_sim_bridge.evaluation.merge import cloud_spacing_m
 from uav_sim_bridge.evaluation.recording import read_recording
 from uav_sim_bridge.evaluation.report import SceneLayers
 
@@ -220,6 +222,12 @@ def run_closed_loop(
     """
     current_cloud_path = cloud_path
     current_m = original_m
+    # every round merges at the original cloud's spacing: the merged cloud is denser, and
+    # merging at its own spacing would make each round's cloud denser still
+    evaluation_config = config.evaluation
+    if evaluation_config.merge.merge_voxel_m is None:
+        spacing_m = max(evaluation_config.merge.voxel_m, cloud_spacing_m(original_m))
+        evaluation_config = replace(evaluation_config, merge=replace(evaluation_config.merge, merge_voxel_m=spacing_m))
     scans_m = np.zeros((0, 3))
     rounds: list[RoundResult] = []
     truth_now = truth_coverage(truth, scans_m, config.evaluation.coverage.truth_radius_m) if truth is not None else None
@@ -256,6 +264,7 @@ def run_closed_loop(
                 break
             round_dir = out_dir / f"round_{index}"
             round_dir.mkdir(parents=True, exist_ok=True)
+            shutil.rmtree(round_dir / "flight.mcap", ignore_errors=True)  # an earlier run's, in a reused folder
             began = time.perf_counter()
             record = driver.fly(round_dir / "flight.mcap", config.flight_timeout_s)
             timings["flight_s"] = time.perf_counter() - began
@@ -266,7 +275,7 @@ def run_closed_loop(
             note(stop)
             rounds.append(RoundResult(index, len(loops), plan, None, truth_now, stop, timings, detection))
             break
-        evaluation = evaluate_recording(recording, current_m, loops, config.evaluation)
+        evaluation = evaluate_recording(recording, current_m, loops, evaluation_config)
         scans_m = np.concatenate([scans_m, evaluation.scans_thin_m])
         sensors_m = np.concatenate([sensors_m, evaluation.mapped.sensor_positions_m])
         planned_loops += [loop for _, loop in loops]

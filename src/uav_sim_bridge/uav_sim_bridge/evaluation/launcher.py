@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import random
 import socket
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -34,18 +35,25 @@ SITL_PORT = 14540
 SITL_LOCAL_PORT = 14580
 
 
-def free_udp_ports(count: int) -> list[int]:
-    """``count`` distinct UDP ports that are free on this host right now."""
-    sockets = []
-    try:
-        for _ in range(count):
-            sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-            sock.bind(("127.0.0.1", 0))
-            sockets.append(sock)
-        return [int(sock.getsockname()[1]) for sock in sockets]
-    finally:
-        for sock in sockets:
-            sock.close()
+#: Ports handed out by :func:`free_udp_ports`: below Linux's ephemeral range (32768-60999), so
+#: no other process's outgoing socket takes one between our check and the node's bind.
+_PORT_RANGE = (20000, 32000)
+
+
+def free_udp_ports(count: int, *, seed: int | None = None) -> list[int]:
+    """``count`` distinct UDP ports, outside the ephemeral range, that are free on this host right now."""
+    rng = random.Random(seed)
+    ports: list[int] = []
+    for port in rng.sample(range(*_PORT_RANGE), 200):
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
+            try:
+                sock.bind(("0.0.0.0", port))
+            except OSError:
+                continue
+        ports.append(port)
+        if len(ports) == count:
+            return ports
+    raise GraphError(f"no {count} free UDP ports in {_PORT_RANGE[0]}..{_PORT_RANGE[1]} after 200 tries")
 
 
 @dataclass(frozen=True)
