@@ -7,6 +7,7 @@ from gtsp_solver.focused_search import changed_clusters, focused_local_search
 from gtsp_solver.instance import GtspInstance
 from gtsp_solver.solver import SolverConfig, _Memetic, _prepare
 
+from gtsp_solver import focused_search as fs
 from gtsp_solver import local_search as ls
 
 
@@ -36,7 +37,7 @@ def test_focused_search_from_scratch_reaches_a_local_optimum() -> None:
     t = run.random_tour()
     dirty = np.ones(40, dtype=bool)
     opt = focused_local_search(model.D, model.X, model.XM, model.zin, t, model.members,
-                               model.offsets, model.cluster_of, run.nbr, model.eps, 3, dirty, 0)
+                               model.offsets, model.cluster_of, run.nbr, model.eps, 3, dirty, 0, True)
     instance.check_tour(opt)
     assert not dirty.any()
     assert instance.tour_cost(opt) < instance.tour_cost(t)
@@ -53,20 +54,26 @@ def test_focused_search_repairs_a_ruined_tour() -> None:
     child = run.ruin(parent)
     dirty = changed_clusters(child, parent, model.cluster_of, 40)
     out = focused_local_search(model.D, model.X, model.XM, model.zin, child, model.members,
-                               model.offsets, model.cluster_of, run.nbr, model.eps, 3, dirty, 3)
+                               model.offsets, model.cluster_of, run.nbr, model.eps, 3, dirty, 3, True)
     instance.check_tour(out)
     assert instance.tour_cost(out) <= instance.tour_cost(child) + 1e-9
 
 
-def test_windowed_co_leaves_no_gaining_window_of_the_radius() -> None:
-    instance = blobs(4, 30, 12)
+def _searched_from_random(seed: int, radius: int):  # type: ignore[no-untyped-def]
+    """30 blobs of 12 points, a random tour and its focused local optimum (all dirty)."""
+    instance = blobs(seed, 30, 12)
     model = _prepare(instance)
     run = _Memetic(model, SolverConfig())
     dirty = np.ones(30, dtype=bool)
     opt = focused_local_search(model.D, model.X, model.XM, model.zin, run.random_tour(),
                                model.members, model.offsets, model.cluster_of, run.nbr,
-                               model.eps, 3, dirty, 2)
+                               model.eps, 3, dirty, radius, True)
     instance.check_tour(opt)
+    return model, run, opt
+
+
+def test_windowed_co_leaves_no_gaining_window_of_the_radius() -> None:
+    model, _, opt = _searched_from_random(4, 2)
     work = np.empty((3, 12))
     par = np.empty((30, 12), dtype=np.int64)
     path = np.empty(30, dtype=np.int64)
@@ -74,3 +81,21 @@ def test_windowed_co_leaves_no_gaining_window_of_the_radius() -> None:
         assert not ls.window_optimize(model.D, model.X, model.XM, model.zin, opt.copy(), a, 5,
                                       model.members, model.offsets, model.cluster_of,
                                       model.eps, work, par, path)
+
+
+def test_focused_search_with_repick_leaves_no_gaining_repick_move() -> None:
+    model, run, opt = _searched_from_random(5, 0)
+    dirty = np.zeros(30, dtype=bool)
+    pos = np.empty(30, dtype=np.int64)
+    fwd = np.empty(30)
+    bwd = np.empty(30)
+    fs._refresh(model.D, model.X, model.zin, opt, model.cluster_of, pos, fwd, bwd)
+    ends = np.empty((2, 2 * run.nbr.shape[1]), dtype=np.int64)
+    work = np.empty((2, 12))
+    edges = np.empty((2, 1), dtype=np.int64)
+    for p in range(30):
+        trial = opt.copy()
+        assert not fs._try_two_opt_repick(model.D, model.X, model.XM, model.zin, trial, p,
+                                          model.members, model.offsets, model.cluster_of,
+                                          run.nbr, pos.copy(), fwd.copy(), bwd.copy(), model.eps,
+                                          dirty.copy(), ends, work, edges)

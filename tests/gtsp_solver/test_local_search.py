@@ -195,3 +195,58 @@ def test_ruin_recreate_near_the_ruined_clusters_matches_anywhere_when_all_are_ne
                                 model.offsets, model.cluster_of, run.order, 5, 4, picks, 2)
     assert (near_all == anywhere).all()
     instance.check_tour(np.roll(near_two, -int(np.flatnonzero(near_two == instance.start)[0])))
+
+
+def _repick_brute_force(instance: GtspInstance, t: np.ndarray, i: int, j: int) -> float:
+    """Cheapest tour that reverses t[i+1..j] and re-picks the nodes at its two ends."""
+    rev = np.concatenate([t[:i + 1], t[i + 1:j + 1][::-1], t[j + 1:]])
+    best = np.inf
+    for u in instance.clusters[int(instance.cluster_of[t[j]])]:
+        for v in instance.clusters[int(instance.cluster_of[t[i + 1]])]:
+            rev[i + 1] = u
+            rev[j] = v
+            best = min(best, instance.tour_cost(rev))
+    return best
+
+
+@pytest.mark.parametrize("kind", ["coords2", "coords3", "asymmetric"])
+def test_two_opt_repick_delta_matches_brute_force(kind: str) -> None:
+    if kind == "asymmetric":
+        instance = random_instance(11, 9, 4, symmetric=False)
+    else:
+        instance = _blobs(12, 8, 4, int(kind[-1]), start=False)
+    model = _prepare(instance)
+    run = _Memetic(model, SolverConfig(neighbors=3))
+    first_nodes = np.array([c[0] for c in instance.clusters], dtype=np.int64)
+    work = np.empty((2, int(np.diff(model.offsets).max())))
+    edges = np.empty((2, 1), dtype=np.int64)
+    exact = pruned = 0
+    # from a poor tour most moves gain; from a local optimum most are pruned
+    for t in (first_nodes, run.improve(run.random_tour())):
+        m = t.size
+        fwd = np.empty(m)
+        bwd = np.empty(m)
+        ls._prefix(model.D, model.X, model.zin, t, fwd, bwd)
+        before = instance.tour_cost(t)
+        for i in range(m - 3):
+            for j in range(i + 3, m):
+                delta, u, v = ls.two_opt_repick_delta(model.D, model.X, model.XM, model.zin, t,
+                                                      fwd, bwd, i, j, model.members,
+                                                      model.offsets, model.cluster_of, work,
+                                                      edges)
+                best = _repick_brute_force(instance, t, i, j)
+                if u < 0:
+                    # pruned by the triangle inequality: no gain, none missed on coordinates
+                    pruned += 1
+                    assert delta >= 0.0
+                    if kind != "asymmetric":
+                        assert best - before >= -1e-9
+                    continue
+                exact += 1
+                rev = np.concatenate([t[:i + 1], t[i + 1:j + 1][::-1], t[j + 1:]])
+                rev[i + 1] = u
+                rev[j] = v
+                instance.check_tour(rev)
+                assert delta == pytest.approx(best - before)
+                assert instance.tour_cost(rev) == pytest.approx(best)
+    assert exact > 0 and pruned > 0

@@ -1,6 +1,7 @@
 """Local search with don't-look bits, for instances with large clusters (viewpoints).
 
-The same neighbourhoods as :mod:`gtsp_solver.local_search` (2-opt, GK insertion, Or-opt, CO),
+The same neighbourhoods as :mod:`gtsp_solver.local_search` (2-opt, GK insertion, Or-opt, CO,
+and optionally 2-opt with new nodes at both ends of the reversed segment),
 but tried only around clusters marked dirty: a child made by ruin and recreate is examined
 where it differs from its parent, and CO runs only over windows around what changed (a
 shortest path between the window's fixed tour neighbours, exact within the window), which
@@ -23,6 +24,7 @@ from gtsp_solver.local_search import (
     move_node,
     move_segment,
     sequence_cost,
+    two_opt_repick_delta,
     window_optimize,
 )
 
@@ -43,10 +45,13 @@ def _mark(t, cluster_of, dirty, k):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True)
-def _try_two_opt(D, X, zin, t, p, cluster_of, nbr, pos, fwd, bwd, eps, dirty):  # type: ignore[no-untyped-def]
-    """First improving 2-opt move with a new edge at the node of position p; applied."""
+def _two_opt_candidates(t, p, cluster_of, nbr, pos, min_len, ends):  # type: ignore[no-untyped-def]
+    """The 2-opt moves reversing t[i+1..j], j - i >= min_len, that put the cluster at position
+    p next to a neighbour cluster: written to ``ends`` (2 x 2 neighbours) as (i, j) in the
+    order tried; returns how many."""
     m = t.size
     ca = cluster_of[t[p]]
+    n = 0
     for r in range(nbr.shape[1]):
         q = pos[nbr[ca, r]]
         for shift in range(2):
@@ -57,22 +62,58 @@ def _try_two_opt(D, X, zin, t, p, cluster_of, nbr, pos, fwd, bwd, eps, dirty):  
                 if i < j:
                     continue
                 i, j = j, i
-            if j - i < 2:
-                continue
-            if _two_opt_delta(D, X, zin, t, fwd, bwd, i, j) < -eps:
-                lo = i + 1
-                hi = j
-                while lo < hi:
-                    tmp = t[lo]
-                    t[lo] = t[hi]
-                    t[hi] = tmp
-                    lo += 1
-                    hi -= 1
-                for k in (i, i + 1, j, j + 1):
-                    _mark(t, cluster_of, dirty, k)
-                _refresh(D, X, zin, t, cluster_of, pos, fwd, bwd)
-                return True
+            if j - i >= min_len:
+                ends[0, n] = i
+                ends[1, n] = j
+                n += 1
+    return n
+
+
+@njit(cache=True)
+def _try_two_opt(D, X, zin, t, p, cluster_of, nbr, pos, fwd, bwd, eps, dirty, ends):  # type: ignore[no-untyped-def]
+    """First improving 2-opt move with a new edge at the node of position p; applied."""
+    for h in range(_two_opt_candidates(t, p, cluster_of, nbr, pos, 2, ends)):
+        i = ends[0, h]
+        j = ends[1, h]
+        if _two_opt_delta(D, X, zin, t, fwd, bwd, i, j) < -eps:
+            t[i + 1:j + 1] = t[i + 1:j + 1][::-1].copy()
+            for k in (i, i + 1, j, j + 1):
+                _mark(t, cluster_of, dirty, k)
+            _refresh(D, X, zin, t, cluster_of, pos, fwd, bwd)
+            return True
     return False
+
+
+@njit(cache=True)
+def _try_two_opt_repick(D, X, XM, zin, t, p, members, offsets, cluster_of, nbr, pos, fwd, bwd,  # type: ignore[no-untyped-def]
+                        eps, dirty, ends, work, edges):
+    """Best 2-opt move with a new edge at the cluster of position p whose reversed segment
+    (three clusters or more) takes new nodes at both ends; applied if it gains."""
+    best = -eps
+    best_i = -1
+    best_j = -1
+    best_u = -1
+    best_v = -1
+    for h in range(_two_opt_candidates(t, p, cluster_of, nbr, pos, 3, ends)):
+        i = ends[0, h]
+        j = ends[1, h]
+        delta, u, v = two_opt_repick_delta(D, X, XM, zin, t, fwd, bwd, i, j, members, offsets,
+                                           cluster_of, work, edges)
+        if delta < best:
+            best = delta
+            best_i = i
+            best_j = j
+            best_u = u
+            best_v = v
+    if best_i < 0:
+        return False
+    t[best_i + 1:best_j + 1] = t[best_i + 1:best_j + 1][::-1].copy()
+    t[best_i + 1] = best_u
+    t[best_j] = best_v
+    for k in (best_i, best_i + 1, best_i + 2, best_j - 1, best_j, best_j + 1):
+        _mark(t, cluster_of, dirty, k)
+    _refresh(D, X, zin, t, cluster_of, pos, fwd, bwd)
+    return True
 
 
 @njit(cache=True)
@@ -172,11 +213,12 @@ def _window_pass(D, X, XM, zin, t, members, offsets, cluster_of, pos, eps, touch
 
 @njit(cache=True)
 def focused_local_search(D, X, XM, zin, t, members, offsets, cluster_of, nbr, eps, max_or_len,  # type: ignore[no-untyped-def]
-                         dirty, radius):
+                         dirty, radius, repick):
     """Apply the neighbourhoods around clusters marked in ``dirty`` (don't-look bits, updated
     in place) until none improves, then CO: over the whole tour when ``radius`` is 0, else
     only within ``radius`` positions of the clusters examined since the last CO (O(radius s^2)
-    per change instead of O(m s^2)); returns the local optimum."""
+    per change instead of O(m s^2)); with ``repick`` a cluster also tries 2-opt moves that
+    re-pick the nodes at both ends of the reversed segment; returns the local optimum."""
     t = t.copy()
     m = t.size
     if m < 3:
@@ -187,6 +229,8 @@ def focused_local_search(D, X, XM, zin, t, members, offsets, cluster_of, nbr, ep
     par = np.empty((m, maxsize), dtype=np.int64)
     path = np.empty(m, dtype=np.int64)
     edges = np.empty((3, 1 + 2 * nbr.shape[1]), dtype=np.int64)
+    edges2 = np.empty((2, 1), dtype=np.int64)
+    ends = np.empty((2, 2 * nbr.shape[1]), dtype=np.int64)
     touched = np.zeros(offsets.size - 1, dtype=np.bool_)
     _refresh(D, X, zin, t, cluster_of, pos, fwd, bwd)
     while True:
@@ -199,7 +243,7 @@ def focused_local_search(D, X, XM, zin, t, members, offsets, cluster_of, nbr, ep
                 active = True
                 touched[c] = True
                 if _try_two_opt(D, X, zin, t, pos[c], cluster_of, nbr, pos, fwd, bwd, eps,
-                                dirty):
+                                dirty, ends):
                     continue
                 if _try_insertion(D, X, XM, zin, t, c, members, offsets, cluster_of, nbr, pos,
                                   fwd, bwd, eps, dirty, buf, work, edges):
@@ -213,8 +257,13 @@ def focused_local_search(D, X, XM, zin, t, members, offsets, cluster_of, nbr, ep
                             bwd, eps, dirty, buf):
                         moved = True
                         break
-                if not moved:
-                    dirty[c] = False
+                if moved:
+                    continue
+                if repick and _try_two_opt_repick(D, X, XM, zin, t, pos[c], members, offsets,
+                                                  cluster_of, nbr, pos, fwd, bwd, eps, dirty,
+                                                  ends, work, edges2):
+                    continue
+                dirty[c] = False
         if radius > 0:
             if not _window_pass(D, X, XM, zin, t, members, offsets, cluster_of, pos, eps,
                                 touched, radius, dirty, work, par, path):

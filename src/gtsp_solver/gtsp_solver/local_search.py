@@ -28,6 +28,7 @@ __all__ = [
     "or_opt_pass",
     "sequence_cost",
     "two_opt_pass",
+    "two_opt_repick_delta",
     "window_optimize",
 ]
 
@@ -162,6 +163,43 @@ def _two_opt_delta(D, X, zin, t, fwd, bwd, i, j):  # type: ignore[no-untyped-def
     return (edge_cost(D, X, zin, a, b) + edge_cost(D, X, zin, a2, b2)
             - edge_cost(D, X, zin, a, a2) - edge_cost(D, X, zin, b, b2)
             + (bwd[j] - bwd[i + 1]) - (fwd[j] - fwd[i + 1]))
+
+
+@njit(cache=True)
+def two_opt_repick_delta(D, X, XM, zin, t, fwd, bwd, i, j, members, offsets, cluster_of, work,  # type: ignore[no-untyped-def]
+                         edges):
+    """Gain of reversing t[i+1..j] (0 <= i, i + 3 <= j < m) with a new node for each end of
+    the reversed segment, the cheapest between its new tour neighbours (O(s) for clusters of s
+    nodes): ``(delta, u, v)``, u to go at i + 1 (cluster of t[j]), v at j (cluster of t[i+1]),
+    or ``(bound, -1, -1)`` with a lower bound >= 0 when no choice gains (triangle inequality,
+    so for metric costs). ``work`` is 2 x (largest cluster), ``edges`` 2 x 1."""
+    m = t.size
+    a = t[i]
+    a2 = t[i + 1]
+    a3 = t[i + 2]
+    b0 = t[j - 1]
+    b = t[j]
+    b2 = t[(j + 1) % m]
+    old = (edge_cost(D, X, zin, a, a2) + edge_cost(D, X, zin, a2, a3)
+           + edge_cost(D, X, zin, b0, b) + edge_cost(D, X, zin, b, b2) + fwd[j - 1] - fwd[i + 2])
+    bound = (edge_cost(D, X, zin, a, b0) + edge_cost(D, X, zin, a3, b2) + bwd[j - 1] - bwd[i + 2]
+             - old)
+    if bound >= 0.0:
+        # no node choice can gain: each detour a -> u -> b0 is at least the edge a -> b0
+        return bound, -1, -1
+    cb = cluster_of[b]
+    edges[0, 0] = a
+    edges[1, 0] = b0
+    du, _, u = cheapest_insertion(D, X, XM, zin, edges, 1, members, offsets[cb], offsets[cb + 1],
+                                  work[0], work[1], np.inf)
+    ca = cluster_of[a2]
+    edges[0, 0] = a3
+    edges[1, 0] = b2
+    dv, _, v = cheapest_insertion(D, X, XM, zin, edges, 1, members, offsets[ca], offsets[ca + 1],
+                                  work[0], work[1], np.inf)
+    new = (du + edge_cost(D, X, zin, a, b0) + dv + edge_cost(D, X, zin, a3, b2)
+           + bwd[j - 1] - bwd[i + 2])
+    return new - old, u, v
 
 
 @njit(cache=True)

@@ -42,7 +42,9 @@ class SolverConfig:
     ruined cluster is reinserted only beside its ``ruin_near`` nearest clusters (0: anywhere);
     there the first ``anneal_fraction`` of the run (with ``max_generations``: that fraction of
     its ``population_size`` children) follows one annealed trajectory (``anneal_temperature``
-    mean edges, see ``_anneal``) before the population takes over.
+    mean edges, see ``_anneal``) before the population takes over, and with
+    ``two_opt_repick`` the local search also tries 2-opt moves that re-pick the nodes at both
+    ends of the reversed segment.
     """
 
     time_limit_s: float = 10.0
@@ -61,6 +63,7 @@ class SolverConfig:
     ruin_near: int = 12
     anneal_fraction: float = 0.7
     anneal_temperature: float = 0.01
+    two_opt_repick: bool = True
     max_generations: int | None = None
     target_cost: float | None = None
 
@@ -264,7 +267,8 @@ class _Memetic:
                 dirty &= changed_clusters(t, parent, mo.cluster_of, self.m)
             return focused_local_search(mo.D, mo.X, mo.XM, mo.zin, t, mo.members, mo.offsets,
                                         mo.cluster_of, self.nbr, mo.eps,
-                                        self.config.max_or_opt_len, dirty, self.config.co_window)
+                                        self.config.max_or_opt_len, dirty, self.config.co_window,
+                                        self.config.two_opt_repick)
         return local_search(mo.D, mo.X, mo.XM, mo.zin, t, mo.members, mo.offsets, mo.cluster_of,
                             self.nbr, mo.eps, self.config.max_or_opt_len)
 
