@@ -45,6 +45,9 @@ def test_partial_flight_is_measured(inputs: Path, wall) -> None:
     assert hole["fraction_before"] < hole["fraction_covered"] < 0.9
     assert report["truth"]["fill_fraction"] == pytest.approx(0.5, abs=0.05)
     assert report["summary"]["holes_remaining"] == [7]
+    losses = report["truth"]["loss_attribution"]
+    assert not losses["occlusion_checked"]  # no mesh.ply beside this truth
+    assert losses["lost_area_m2"] == pytest.approx(report["truth"]["reachable_area_m2"] - report["truth"]["filled_area_m2"])
 
 
 def test_full_flight_closes_the_hole_and_writes_pictures(inputs: Path, wall) -> None:
