@@ -20,12 +20,10 @@ scan_area_planner:
 gtsp_solver:
   ros__parameters: {}
 trajectory:
-  ros__parameters:
-    # Flight clearance below the planner's viewpoint clearance (scan_area_planner clearance_m
-    # 0.5 m): the grid blocks cells within clearance + half a cell diagonal (0.37 m here), so
-    # every planned viewpoint is outside it; the SITL's collision radius is 0.2 m.
-    grid:
-      clearance_m: 0.2
+  # Flight and planner share one clearance model (holefill.occupancy): the trajectory grid's
+  # default clearance_m 0.5 equals scan_area_planner clearance_m, so every accepted viewpoint
+  # lies in a free flight cell and the cost matrix holds the flown leg lengths.
+  ros__parameters: {}
 mavlink_bridge:
   ros__parameters:
     connection: "udpin:0.0.0.0:14540"
