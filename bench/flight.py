@@ -157,7 +157,7 @@ def bench_planning(scene: Path, time_limit_s: float) -> dict[str, Any]:
         "flight_time_at_max_speed_s": round(straight / traj_cfg.max_speed_xy_mps, 1),
     }
     out["scene"] = {
-        "path": str(scene),
+        "folder": scene.name,
         "cloud_points": len(cloud),
         "grid_cells": list(grid.shape),
         "roadmap_nodes": len(planner.nodes_m),
@@ -226,7 +226,7 @@ def bench_cost_matrix(scene: Path, sizes: list[int], seed: int) -> dict[str, Any
     old_planner.pairwise_lengths(pool[:8])
     rng = np.random.default_rng(seed)
     out: dict[str, Any] = {
-        "scene": str(scene), "candidates": len(candidates), "free_in_the_grid": len(pool),
+        "scene": scene.name, "candidates": len(candidates), "free_in_the_grid": len(pool),
         "clearance_m": cfg.clearance_m, "resolution_m": cfg.resolution_m, "old_rev": OLD_REV,
         "roadmap_nodes": {"old": len(old_planner.nodes_m), "new": len(planner.nodes_m)},
         "grid_build_new": grid_t, "roadmap_build": {"old": old_roadmap_t, "new": roadmap_t}, "sizes": [],

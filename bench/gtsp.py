@@ -127,7 +127,7 @@ def run_viewpoints(args: argparse.Namespace) -> int:
                   f"{res.time_to_best_s:6.2f} "
                   f"{'-' if to_ref is None else f'{to_ref:.2f}':>8s}", flush=True)
     summary = {"limit_s": args.limit, "long_runs": args.long_runs,
-               "long_limit_s": args.long_limit, "reference_from": args.reference_from,
+               "long_limit_s": args.long_limit, "reference_from": args.reference_from and Path(args.reference_from).name,
                "mean_gap_pct": statistics.fmean(r["gap_pct"] for r in rows),
                "runs_at_reference": sum(1 for r in rows if r["gap_pct"] <= 1e-9),
                "runs": len(rows), "cpus": sorted(os.sched_getaffinity(0)),
