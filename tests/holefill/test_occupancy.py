@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from holefill.occupancy import GridConfig, OccupancyError, OccupancyGrid
+from holefill.errors import OccupancyError
+from holefill.occupancy import GridConfig, OccupancyGrid
 from scipy.spatial import cKDTree
 
 

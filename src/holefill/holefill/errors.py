@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-__all__ = ["CloudFormatError", "ConfigError", "HolefillError", "HolesFormatError", "MessageError"]
+__all__ = ["CloudFormatError", "ConfigError", "HolefillError", "HolesFormatError", "MessageError", "OccupancyError"]
 
 
 class HolefillError(Exception):
@@ -23,3 +23,7 @@ class MessageError(HolefillError):
 
 class ConfigError(HolefillError, ValueError):
     """A configuration value, YAML file or ``--set key=value`` override is invalid."""
+
+
+class OccupancyError(HolefillError):
+    """An occupancy grid cannot be built or queried (empty cloud, too many cells, bad shapes)."""

@@ -18,13 +18,9 @@ import numpy.typing as npt
 from scipy import ndimage
 from scipy.spatial import cKDTree
 
-from holefill.errors import HolefillError
+from holefill.errors import OccupancyError
 
-__all__ = ["GridConfig", "OccupancyError", "OccupancyGrid", "segment_free"]
-
-
-class OccupancyError(HolefillError):
-    """An occupancy grid cannot be built or queried (empty cloud, too many cells, bad shapes)."""
+__all__ = ["GridConfig", "OccupancyGrid", "segment_free"]
 
 
 @dataclass(frozen=True)

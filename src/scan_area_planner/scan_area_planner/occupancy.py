@@ -17,7 +17,8 @@ from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
-from holefill.occupancy import GridConfig, OccupancyError, OccupancyGrid
+from holefill.errors import OccupancyError
+from holefill.occupancy import GridConfig, OccupancyGrid
 from scipy import ndimage
 from scipy.spatial import cKDTree
 
