@@ -49,7 +49,10 @@ def test_unknown_coherence_rule_is_rejected() -> None:
         DetectorConfig(coherence_rule="most")
 
 
-@pytest.mark.parametrize(("field", "value"), [("bridge_spacing_factor", -1.0), ("outer_boundary_cosine", 1.5)])
+@pytest.mark.parametrize(
+    ("field", "value"),
+    [("bridge_spacing_factor", -1.0), ("outer_boundary_cosine", 1.5), ("chain_closure_perimeters", float("nan"))],
+)
 def test_out_of_range_loop_parameters_are_rejected(field: str, value: float) -> None:
     with pytest.raises(ConfigError, match=field):
         DetectorConfig(**{field: value})

@@ -19,7 +19,8 @@ class DetectorConfig:
 
     "Measured" below: hole F1 of ``uav_sim_bridge.scene.scoring`` on the church scene, seeds 0-4,
     holes of at least pi r_min^2, as mean / worst seed, changing that one field from these
-    defaults (which give 0.782 / 0.757).
+    defaults (which give 0.813 / 0.786); the fields above chain_closure_perimeters were measured
+    without chain closure (those defaults gave 0.782 / 0.757).
     """
 
     #: K of the K-nearest-neighbour part of the neighbourhood (eq. 3.1).
@@ -78,6 +79,16 @@ class DetectorConfig:
     max_loops_per_component: int = 0
     #: Largest share of a loop's points that may already belong to a longer kept loop.
     loop_overlap_fraction: float = 0.2
+    #: Beyond the paper: the longest path of a spanning-forest component is closed by the segment
+    #: between its ends when it is at least this many smallest-hole perimeters (2 pi r_min) long,
+    #: bends at least r_min away from that segment and shares at most loop_overlap_fraction of its
+    #: points with the loops kept after the outer-border test (which it then passes too); 0 turns
+    #: it off. Rings whose band has gaps (the floor between pews, where the shadow edge on the pew
+    #: faces is missed) have no closing edge, so the MSG gives them no loop. Shorter open chains
+    #: are mostly crease outlines (column tops against a wall, about 1.3 m of U, 1.5 perimeters).
+    #: Measured: 0 gives 0.782 / 0.757, 2 gives 0.804 / 0.760, 3 gives 0.811 / 0.782, 5 gives
+    #: 0.811 / 0.786 (4: 0.813 / 0.786).
+    chain_closure_perimeters: float = 4.0
     #: Smallest hole radius reported, sets e = 2 pi r / d (eq. 3.14); None: factor x spacing.
     min_hole_radius_m: float | None = None
     #: min_hole_radius_m = min_hole_spacing_factor x measured spacing when min_hole_radius_m is None.
@@ -124,6 +135,10 @@ class DetectorConfig:
             raise ConfigError(f"coherence_rule must be 'both' or 'either', got {self.coherence_rule!r}")
         if self.max_loops_per_component < 0:
             raise ConfigError(f"max_loops_per_component must be >= 0, got {self.max_loops_per_component}")
+        if not (self.chain_closure_perimeters >= 0.0 and math.isfinite(self.chain_closure_perimeters)):
+            raise ConfigError(
+                f"chain_closure_perimeters must be >= 0 and finite, got {self.chain_closure_perimeters}"
+            )
         if not 0.0 <= self.loop_overlap_fraction <= 1.0:
             raise ConfigError(f"loop_overlap_fraction must be in [0, 1], got {self.loop_overlap_fraction}")
         if self.max_coherence_iterations < 0:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -13,7 +14,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
-from hole_detector.boundary_loops import extract_loops
+from hole_detector.boundary_loops import close_open_chains, extract_loops
 from hole_detector.boundary_probability import BoundaryProbabilities, boundary_probabilities
 from hole_detector.coherence import coherent_boundary
 from hole_detector.config import DetectorConfig, ResolvedScale
@@ -159,11 +160,25 @@ def detect_holes(
         )
     with stage("loops"):
         loops = extract_loops(graph)
-        outward = 0
+        n_loops = len(loops)
         if cfg.exclude_outer_boundaries:
-            kept = [loop for loop in loops if _empty_side_cosine(xyz, geometry, loop) >= cfg.outer_boundary_cosine]
-            outward = len(loops) - len(kept)
-            loops = kept
+            loops = [loop for loop in loops if _empty_side_cosine(xyz, geometry, loop) >= cfg.outer_boundary_cosine]
+        outward = n_loops - len(loops)
+        chains: list[np.ndarray] = []
+        if cfg.chain_closure_perimeters > 0.0:
+            chains = close_open_chains(
+                graph,
+                xyz,
+                loops,
+                min_length_m=cfg.chain_closure_perimeters * 2.0 * math.pi * scale.min_hole_radius_m,
+                min_width_m=scale.min_hole_radius_m,
+                overlap_fraction=cfg.loop_overlap_fraction,
+            )
+        n_chains = len(chains)
+        if cfg.exclude_outer_boundaries:
+            chains = [c for c in chains if _empty_side_cosine(xyz, geometry, c) >= cfg.outer_boundary_cosine]
+        outward_chains = n_chains - len(chains)
+        loops += chains
         holes = tuple(_hole(i, unique_input[loop], cloud[unique_input[loop]]) for i, loop in enumerate(loops))
 
     chosen = dataclasses.asdict(cfg)
@@ -180,6 +195,8 @@ def detect_holes(
         min_loop_edges=graph.min_loop_edges,
         coherence_iterations=coherence.iterations,
         outer_boundaries_dropped=outward,
+        closed_chains=len(chains),
+        outer_chains_dropped=outward_chains,
         input_points=n_input,
         distinct_points=n,
     )

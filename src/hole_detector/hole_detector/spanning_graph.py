@@ -26,6 +26,7 @@ from hole_detector.neighbourhood import Neighbourhood
 __all__ = [
     "BRIDGE_NEIGHBOURS",
     "SpanningGraph",
+    "adjacency",
     "candidate_edges",
     "edge_weights",
     "min_loop_edges",
@@ -217,22 +218,32 @@ def _kruskal(n: int, edges: np.ndarray) -> np.ndarray:
 
 
 @nb.njit(cache=True)
-def _root_forest(n: int, tree: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """BFS-root every tree: component labels, depths and the binary-lifting ancestor table."""
+def adjacency(n: int, edges: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Undirected edges (m, 2) of n nodes as CSR: offsets (n + 1), neighbours and their edge rows (2m)."""
     deg = np.zeros(n + 1, dtype=np.int64)
-    for t in range(tree.shape[0]):
-        deg[tree[t, 0] + 1] += 1
-        deg[tree[t, 1] + 1] += 1
+    for t in range(edges.shape[0]):
+        deg[edges[t, 0] + 1] += 1
+        deg[edges[t, 1] + 1] += 1
     ptr = np.cumsum(deg)
     fill = ptr[:-1].copy()
-    adj = np.empty(2 * tree.shape[0], dtype=np.int64)
-    for t in range(tree.shape[0]):
-        a = tree[t, 0]
-        b = tree[t, 1]
+    adj = np.empty(2 * edges.shape[0], dtype=np.int64)
+    row = np.empty(2 * edges.shape[0], dtype=np.int64)
+    for t in range(edges.shape[0]):
+        a = edges[t, 0]
+        b = edges[t, 1]
         adj[fill[a]] = b
+        row[fill[a]] = t
         fill[a] += 1
         adj[fill[b]] = a
+        row[fill[b]] = t
         fill[b] += 1
+    return ptr, adj, row
+
+
+@nb.njit(cache=True)
+def _root_forest(n: int, tree: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """BFS-root every tree: component labels, depths and the binary-lifting ancestor table."""
+    ptr, adj, _ = adjacency(n, tree)
     comp = np.full(n, -1, dtype=np.int64)
     depth = np.zeros(n, dtype=np.int64)
     parent = np.arange(n)
