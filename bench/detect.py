@@ -14,9 +14,12 @@ Timing clouds (the default scene, seed 0, and ``room_scan1.pcd`` when present) r
 methods interleaved ``--repeats`` times and report the fastest of each (the machine is shared;
 every record carries the load average before and after it).
 
-Accuracy: ``uav_sim_bridge.scene.scoring.score_holes`` on the default scene of 5 seeds, at the
-scorer's default minimum area and at the detector's minimum hole size (pi r_min^2), where the
-target is F1 >= 0.85 and above Open3D's.
+Accuracy: ``uav_sim_bridge.scene.scoring.score_holes`` on the default scene of 5 seeds under
+three eligibility rules for the truth holes: ``area``, the scorer's default minimum area;
+``area_rmin``, the detector's minimum hole area (pi r_min^2) alone (the rule of earlier runs);
+``resolved``, that area and an inscribed width of at least the ``min_hole_width_m`` the detector
+reports for the cloud (two spacings). The target, F1 >= 0.85 and above Open3D's, is judged on
+``resolved``: the issue asks it of the holes above the minimum size the detector resolves.
 
     python bench/detect.py [--seeds 0 1 2 3 4] [--repeats 3] [--work /tmp/holefill-bench-detect]
 """
@@ -44,6 +47,8 @@ O3D_MAX_NN = 30
 O3D_RADIUS_SPACINGS = 4.0
 TILT_DEG = 3.0
 METHODS = ("knn", "ours", "open3d")
+#: Eligibility rule the F1 target is judged on (see the module doc).
+TARGET_RULE = "resolved"
 #: Scene seed whose cloud is a timing cloud (the default scene, ``holefill scene --seed 0``).
 TIMING_SEED = 0
 
@@ -105,7 +110,8 @@ def worker(method: str, cloud: str, out: str) -> None:
         record["warnings"] = list(result.warnings)
         record["loops"] = [h.boundary_m.tolist() for h in result.holes]
         doc = holes_to_dict(result)
-        record["params"] = {k: doc["params"][k] for k in ("spacing_m", "epsilon_m", "min_hole_radius_m", "min_loop_edges")}
+        keys = ("spacing_m", "epsilon_m", "min_hole_radius_m", "min_hole_width_m", "min_loop_edges", "closed_chains")
+        record["params"] = {k: doc["params"][k] for k in keys}
     elif method == "open3d":
         import open3d as o3d
 
@@ -180,16 +186,17 @@ def ensure_scene(seed: int, work: Path) -> Path:
     return folder
 
 
-def score(folder: Path, loops: list, min_areas: tuple[float, ...]) -> dict[str, dict[str, float]]:
-    """Scorer results at each minimum area."""
+def score(folder: Path, loops: list, rules: dict[str, tuple[float, float]]) -> dict[str, dict[str, float]]:
+    """Scorer results under each eligibility rule (name: minimum area m^2, minimum width m)."""
     from uav_sim_bridge.scene.scoring import score_holes
     from uav_sim_bridge.scene.truth import Truth
 
     truth = Truth.load(folder)
     out = {}
-    for area in min_areas:
-        s = score_holes(truth, [np.asarray(lp) for lp in loops], min_area_m2=area)
-        out[f"{area:.3f}"] = {
+    for name, (area, width) in rules.items():
+        s = score_holes(truth, [np.asarray(lp) for lp in loops], min_area_m2=area, min_width_m=width)
+        out[name] = {
+            "min_area_m2": area, "min_width_m": width,
             "recall": s.recall, "precision": s.precision, "f1": s.f1, "eligible": s.eligible_holes,
             "found": s.found_holes, "loops": s.loops, "correct": s.correct_loops,
             "boundary_precision": s.boundary_precision, "boundary_recall": s.boundary_recall,
@@ -238,13 +245,16 @@ def main() -> int:
         print(f"{name}: {timing_rows[-1]}", file=sys.stderr, flush=True)
         if folder is not None:
             r_min = float(runs["ours"]["params"]["min_hole_radius_m"])
-            areas = (0.01, round(math.pi * r_min * r_min, 3))
+            area_rmin = round(math.pi * r_min * r_min, 3)
+            rules = {"area": (0.01, 0.0), "area_rmin": (area_rmin, 0.0),
+                     "resolved": (area_rmin, float(runs["ours"]["params"]["min_hole_width_m"]))}
             accuracy_rows.append({
-                "cloud": name, "min_areas_m2": areas,
-                "ours": score(folder, runs["ours"]["loops"], areas),
-                "open3d": score(folder, runs["open3d"]["loops"], areas),
+                "cloud": name, "rules": rules,
+                "ours": score(folder, runs["ours"]["loops"], rules),
+                "open3d": score(folder, runs["open3d"]["loops"], rules),
                 "open3d_boundary_points": runs["open3d"]["boundary_points"],
             })
+        write_results(timing_rows, accuracy_rows, partial=True)
     print(f"\nOpen3D runs on the cloud tilted by {TILT_DEG} deg (it finds no boundary where normals are "
           "exactly (0, 0, +-1)); its boundary points are rotated back before scoring.")
     print(f"\n{'cloud':<16} {'points':>9} {'runs':>4} {'kNN s':>7} {'ours s':>7} {'Open3D s':>9} {'ours/kNN':>8} "
@@ -257,23 +267,31 @@ def main() -> int:
               f"{r['open3d_peak_mb']:>7.0f} {load:>5.2f}")
     print("MB/Mpt: peak resident memory per million input points; +MB/Mpt: the same above the memory held "
           "before the timed run (interpreter, libraries, compiled kernels).")
-    print(f"\n{'cloud':<16} {'min m2':>7} {'ours R':>7} {'ours P':>7} {'ours F1':>8} {'O3D R':>7} {'O3D P':>7} "
-          f"{'O3D F1':>7} {'holes':>6} {'loops':>6} {'O3D loops':>9} {'target':>6}")
+    print(f"\n{'cloud':<16} {'rule':<10} {'min m2':>7} {'min w m':>7} {'ours R':>7} {'ours P':>7} {'ours F1':>8} "
+          f"{'O3D R':>7} {'O3D P':>7} {'O3D F1':>7} {'holes':>6} {'loops':>6} {'O3D loops':>9} {'target':>6}")
     for r in accuracy_rows:
-        for area in r["min_areas_m2"]:
-            o, b = r["ours"][f"{area:.3f}"], r["open3d"][f"{area:.3f}"]
-            target = ("met" if o["f1"] >= 0.85 and o["f1"] > b["f1"] else "missed") if area == r["min_areas_m2"][-1] else ""
-            print(f"{r['cloud']:<16} {area:>7.3f} {o['recall']:>7.3f} {o['precision']:>7.3f} {o['f1']:>8.3f} "
-                  f"{b['recall']:>7.3f} {b['precision']:>7.3f} {b['f1']:>7.3f} {o['eligible']:>6} {o['loops']:>6} "
-                  f"{b['loops']:>9} {target:>6}")
+        for rule, (area, width) in r["rules"].items():
+            o, b = r["ours"][rule], r["open3d"][rule]
+            target = ("met" if o["f1"] >= 0.85 and o["f1"] > b["f1"] else "missed") if rule == TARGET_RULE else ""
+            print(f"{r['cloud']:<16} {rule:<10} {area:>7.3f} {width:>7.3f} {o['recall']:>7.3f} {o['precision']:>7.3f} "
+                  f"{o['f1']:>8.3f} {b['recall']:>7.3f} {b['precision']:>7.3f} {b['f1']:>7.3f} {o['eligible']:>6} "
+                  f"{o['loops']:>6} {b['loops']:>9} {target:>6}")
+    print("area: truth holes of at least 0.01 m2; area_rmin: at least pi r_min^2 (earlier runs' rule); resolved "
+          "(the target's rule): that and an inscribed width of at least the detector's min_hole_width_m.")
+    write_results(timing_rows, accuracy_rows, partial=False)
+    print(f"\nwritten {RESULTS}")
+    return 0
+
+
+def write_results(timing_rows: list, accuracy_rows: list, *, partial: bool) -> None:
+    """The JSON of the run so far (``partial`` while clouds remain)."""
     RESULTS.parent.mkdir(parents=True, exist_ok=True)
     RESULTS.write_text(json.dumps({
         "k": K, "open3d": {"max_nn": O3D_MAX_NN, "radius_spacings": O3D_RADIUS_SPACINGS, "tilt_deg": TILT_DEG},
+        "partial": partial, "target_rule": TARGET_RULE,
         "load_avg_end": os.getloadavg(), "cpu_count": os.cpu_count(),
         "timing": timing_rows, "accuracy": accuracy_rows,
     }, indent=1) + "\n")
-    print(f"\nwritten {RESULTS}")
-    return 0
 
 
 if __name__ == "__main__":

@@ -115,9 +115,16 @@ def test_result_reports_chosen_scale_and_stage_timings(make_annulus) -> None:
     assert result.params["epsilon_derived"] is True
     assert result.params["epsilon_m"] == pytest.approx(2.0 * result.params["spacing_m"])
     assert result.params["min_hole_radius_m"] == pytest.approx(4.0 * result.params["spacing_m"])
+    assert result.params["min_hole_width_m"] == pytest.approx(2.0 * result.params["spacing_m"])
+    assert result.params["min_hole_width_derived"] is True
     assert set(result.timings_s) == {"prepare", "neighbourhood", "probability", "coherence", "spanning_graph", "loops"}
     assert set(result.boundary_indices) <= set(result.candidate_indices)
 
+
+
+def test_a_given_min_hole_width_is_reported_as_given(make_annulus) -> None:
+    params = detect_holes(make_annulus(), DetectorConfig(min_hole_width_m=0.05)).params
+    assert (params["min_hole_width_m"], params["min_hole_width_derived"]) == (0.05, False)
 
 
 def test_two_holes_sharing_a_boundary_band_give_two_loops(make_annulus) -> None:

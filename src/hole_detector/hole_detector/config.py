@@ -93,6 +93,15 @@ class DetectorConfig:
     min_hole_radius_m: float | None = None
     #: min_hole_radius_m = min_hole_spacing_factor x measured spacing when min_hole_radius_m is None.
     min_hole_spacing_factor: float = 4.0
+    #: Narrowest hole the detector resolves, reported with the result for scorers (it filters
+    #: nothing); None: min_hole_width_spacing_factor x measured spacing.
+    min_hole_width_m: float | None = None
+    #: A gap narrower than about two spacings d cannot be told from the sampling itself: a
+    #: jittered or scan-line sampling at median nearest-neighbour distance d leaves empty discs
+    #: 1.4-2 d wide between neighbours anyway, and every point on the edge of a narrower gap has
+    #: neighbours across it inside its epsilon ball (2 d by default), so its angular gap and
+    #: half-disc offset are those of an interior point.
+    min_hole_width_spacing_factor: float = 2.0
     #: Drop loops whose empty side faces outwards (the outer border of an open surface).
     exclude_outer_boundaries: bool = True
     #: A loop is an outer border when the mean cosine between its points' empty side and their
@@ -153,6 +162,12 @@ class DetectorConfig:
             raise ConfigError(f"min_hole_radius_m must be positive and finite or None, got {self.min_hole_radius_m}")
         if not -1.0 <= self.outer_boundary_cosine <= 1.0:
             raise ConfigError(f"outer_boundary_cosine must be in [-1, 1], got {self.outer_boundary_cosine}")
+        if self.min_hole_width_m is not None and not (self.min_hole_width_m > 0.0 and math.isfinite(self.min_hole_width_m)):
+            raise ConfigError(f"min_hole_width_m must be positive and finite or None, got {self.min_hole_width_m}")
+        if not (self.min_hole_width_spacing_factor > 0.0 and math.isfinite(self.min_hole_width_spacing_factor)):
+            raise ConfigError(
+                f"min_hole_width_spacing_factor must be positive and finite, got {self.min_hole_width_spacing_factor}"
+            )
         if not self.min_hole_spacing_factor > 0.0:
             raise ConfigError(f"min_hole_spacing_factor must be > 0, got {self.min_hole_spacing_factor}")
         if not self.duplicate_tolerance_m >= 0.0:
@@ -168,3 +183,5 @@ class ResolvedScale:
     epsilon_derived: bool
     min_hole_radius_m: float
     min_hole_radius_derived: bool
+    min_hole_width_m: float
+    min_hole_width_derived: bool

@@ -189,6 +189,8 @@ def detect_holes(
         epsilon_derived=scale.epsilon_derived,
         min_hole_radius_m=scale.min_hole_radius_m,
         min_hole_radius_derived=scale.min_hole_radius_derived,
+        min_hole_width_m=scale.min_hole_width_m,
+        min_hole_width_derived=scale.min_hole_width_derived,
         bridge_radius_m=cfg.bridge_spacing_factor * scale.spacing_m,
         sheet_edges_removed=sheet_edges,
         mean_edge_length_m=graph.mean_edge_length_m,
@@ -259,12 +261,15 @@ def _distinct_points(
 
 def _resolve_scale(cfg: DetectorConfig, spacing_m: float, epsilon_m: float) -> ResolvedScale:
     radius = cfg.min_hole_radius_m if cfg.min_hole_radius_m is not None else cfg.min_hole_spacing_factor * spacing_m
+    width = cfg.min_hole_width_m if cfg.min_hole_width_m is not None else cfg.min_hole_width_spacing_factor * spacing_m
     return ResolvedScale(
         spacing_m=spacing_m,
         epsilon_m=epsilon_m,
         epsilon_derived=cfg.epsilon_m is None,
         min_hole_radius_m=float(radius),
         min_hole_radius_derived=cfg.min_hole_radius_m is None,
+        min_hole_width_m=float(width),
+        min_hole_width_derived=cfg.min_hole_width_m is None,
     )
 
 

@@ -1,10 +1,11 @@
-"""Hole scoring on a synthetic truth: two round holes in a floor, loops placed by hand."""
+"""Hole scoring on synthetic truths (round holes in a floor, a one-sample strip), loops placed by hand."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
-from uav_sim_bridge.scene.scoring import score_holes
+from uav_sim_bridge.scene.errors import SceneError
+from uav_sim_bridge.scene.scoring import inscribed_widths_m, score_holes
 from uav_sim_bridge.scene.truth import Hole, Truth
 
 
@@ -72,3 +73,51 @@ def test_reachable_only_drops_the_unreachable_hole(truth: Truth) -> None:
 def test_no_loops_scores_zero(truth: Truth) -> None:
     s = score_holes(truth, [], tolerance_m=0.05)
     assert (s.recall, s.precision, s.f1, s.boundary_recall) == (0.0, 0.0, 0.0, 0.0)
+
+
+def test_inscribed_width_of_a_round_hole_is_its_diameter(truth: Truth) -> None:
+    widths = inscribed_widths_m(truth)
+    # samples fill r, boundary samples sit one spacing (0.02) outside: the edge is at r + 0.01
+    assert widths[0] == pytest.approx(2 * 0.51, abs=0.01)
+    assert widths[1] == pytest.approx(2 * 0.31, abs=0.01)
+
+
+def _strip_truth() -> Truth:
+    """Hole 0: a strip one sample (0.02 m) wide and 1 m long; hole 1: a 0.2 m square."""
+    x = np.arange(0.0, 1.0, 0.02)
+    strip = np.column_stack([x, np.zeros_like(x), np.zeros_like(x)])
+    step = np.array([0.0, 0.02, 0.0])
+    strip_edge = np.vstack([strip + step, strip - step])
+    g = np.arange(0.0, 0.2, 0.02)
+    square = np.column_stack([g.repeat(len(g)) + 3.0, np.tile(g, len(g)), np.zeros(len(g) ** 2)])
+    ring = np.vstack([np.column_stack([g + 3.0, np.full_like(g, y), np.zeros_like(g)]) for y in (-0.02, 0.2)]
+                     + [np.column_stack([np.full_like(g, x0), g, np.zeros_like(g)]) for x0 in (2.98, 3.2)])
+    samples = np.vstack([strip, square])
+    holes = (Hole(0, 0.02, 0.02, True, len(strip), len(strip_edge), (0.5, 0.0, 0.0)),
+             Hole(1, 0.04, 0.04, True, len(square), len(ring), (3.1, 0.1, 0.0)))
+    return Truth(
+        samples_m=samples, sample_normals=np.tile([0.0, 0.0, 1.0], (len(samples), 1)),
+        sample_area_m2=np.full(len(samples), 4e-4),
+        sample_hole=np.repeat([0, 1], [len(strip), len(square)]), sample_reachable=np.ones(len(samples), bool),
+        boundary_m=np.vstack([strip_edge, ring]), boundary_hole=np.repeat([0, 1], [len(strip_edge), len(ring)]),
+        holes=holes, summary={},
+    )
+
+
+def test_a_strip_one_sample_wide_is_one_spacing_wide() -> None:
+    widths = inscribed_widths_m(_strip_truth())
+    assert widths[0] == pytest.approx(0.02, abs=1e-9)
+    assert widths[1] == pytest.approx(0.2, abs=0.02)
+
+
+def test_min_width_drops_the_strip_but_keeps_the_square() -> None:
+    truth = _strip_truth()
+    assert score_holes(truth, [], tolerance_m=0.05, min_area_m2=0.0).eligible_holes == 2
+    narrow = score_holes(truth, [], tolerance_m=0.05, min_area_m2=0.0, min_width_m=0.05)
+    assert narrow.eligible_holes == 1 and narrow.matches[0].hole_id == 1
+    assert narrow.as_dict()["min_width_m"] == 0.05
+
+
+def test_negative_min_width_is_rejected(truth: Truth) -> None:
+    with pytest.raises(SceneError, match="min_width_m"):
+        score_holes(truth, [], min_width_m=-0.1)

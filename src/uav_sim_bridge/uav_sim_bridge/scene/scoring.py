@@ -3,8 +3,12 @@
 Definitions (``tolerance_m`` = t, distances in 3D, a loop is its closed polyline densified to
 t/4 so that distance to the loop means distance to its segments):
 
-* eligible truth hole: area >= ``min_area_m2`` (and reachable, with ``reachable_only``) with a
-  non-empty boundary (the seen samples next to it);
+* eligible truth hole: area >= ``min_area_m2``, inscribed width >= ``min_width_m`` (and
+  reachable, with ``reachable_only``) with a non-empty boundary (the seen samples next to it);
+* inscribed width of a hole: the diameter of the widest disc inside it, 2 D - s, with D the
+  largest distance from one of its unseen samples to its boundary samples and s the truth
+  sample spacing (median nearest-neighbour distance of the unseen samples): the hole's edge
+  lies half a spacing beyond its outermost unseen samples, so a strip one sample wide is s wide;
 * hole coverage by a loop: the fraction of the hole's boundary samples within t of the loop;
   a hole is *found* when its best loop covers at least ``majority`` of its boundary;
 * hole recall = found eligible holes / eligible holes;
@@ -27,7 +31,7 @@ from scipy.spatial import cKDTree
 from uav_sim_bridge.scene.errors import SceneError
 from uav_sim_bridge.scene.truth import Truth
 
-__all__ = ["HoleMatch", "HoleScores", "score_holes"]
+__all__ = ["HoleMatch", "HoleScores", "inscribed_widths_m", "score_holes"]
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -38,6 +42,7 @@ class HoleMatch:
 
     hole_id: int
     area_m2: float
+    width_m: float
     loop: int
     coverage: float
     found: bool
@@ -58,6 +63,7 @@ class HoleScores:
     correct_loops: int
     tolerance_m: float
     min_area_m2: float
+    min_width_m: float
     matches: tuple[HoleMatch, ...]
 
     def as_dict(self) -> dict[str, object]:
@@ -67,7 +73,7 @@ class HoleScores:
             "boundary_precision": self.boundary_precision, "boundary_recall": self.boundary_recall,
             "eligible_holes": self.eligible_holes, "found_holes": self.found_holes,
             "loops": self.loops, "correct_loops": self.correct_loops,
-            "tolerance_m": self.tolerance_m, "min_area_m2": self.min_area_m2,
+            "tolerance_m": self.tolerance_m, "min_area_m2": self.min_area_m2, "min_width_m": self.min_width_m,
             "matches": [m.__dict__ for m in self.matches],
         }
 
@@ -84,6 +90,22 @@ def _densify(loop: FloatArray, step_m: float) -> FloatArray:
     return a[owner] + frac[:, None] * (b - a)[owner]
 
 
+def inscribed_widths_m(truth: Truth) -> dict[int, float]:
+    """Inscribed width of every truth hole with a boundary (see module doc), metres."""
+    unseen = truth.samples_m
+    if len(unseen) < 2:
+        return {}
+    spacing = float(np.median(cKDTree(unseen).query(unseen, k=2)[0][:, 1]))
+    widths = {}
+    for h in truth.holes:
+        boundary = truth.hole_boundary(h.id)
+        samples = truth.hole_samples(h.id)
+        if len(boundary) and len(samples):
+            deepest = float(cKDTree(boundary).query(samples, k=1)[0].max())
+            widths[h.id] = max(2.0 * deepest - spacing, 0.0)
+    return widths
+
+
 def _ratio(num: float, den: float) -> float:
     return float(num / den) if den > 0 else 0.0
 
@@ -94,18 +116,27 @@ def score_holes(
     *,
     tolerance_m: float = 0.1,
     min_area_m2: float = 0.01,
+    min_width_m: float = 0.0,
     majority: float = 0.5,
     reachable_only: bool = False,
 ) -> HoleScores:
-    """Score predicted loops (each K x 3, map frame) against ``truth``."""
+    """Score predicted loops (each K x 3, map frame) against ``truth``.
+
+    ``min_width_m``: the smallest inscribed width a hole needs to be eligible, such as the
+    ``min_hole_width_m`` a detector reports for its cloud (0: eligibility by area only).
+    """
     if tolerance_m <= 0:
         raise SceneError(f"tolerance_m must be > 0, got {tolerance_m}")
     if not 0 < majority <= 1:
         raise SceneError(f"majority must be in (0, 1], got {majority}")
+    if not min_width_m >= 0:
+        raise SceneError(f"min_width_m must be >= 0, got {min_width_m}")
     loops = [np.asarray(lp, dtype=np.float64).reshape(-1, 3) for lp in loops_m]
     dense = [_densify(lp, tolerance_m / 4) for lp in loops]
+    widths = inscribed_widths_m(truth)
     eligible = [h for h in truth.holes
-                if h.area_m2 >= min_area_m2 and h.boundary_count > 0 and (h.reachable or not reachable_only)]
+                if h.area_m2 >= min_area_m2 and h.boundary_count > 0 and widths.get(h.id, 0.0) >= min_width_m
+                and (h.reachable or not reachable_only)]
     eligible_ids = np.array([h.id for h in eligible], dtype=np.int64)
 
     matches = []
@@ -119,7 +150,7 @@ def score_holes(
             cov = float(np.mean(np.isfinite(d)))
             if cov > best_cov:
                 best, best_cov = k, cov
-        matches.append(HoleMatch(h.id, h.area_m2, best, best_cov, best_cov >= majority and best >= 0))
+        matches.append(HoleMatch(h.id, h.area_m2, widths.get(h.id, 0.0), best, best_cov, best_cov >= majority and best >= 0))
     found = sum(m.found for m in matches)
 
     near_truth = np.vstack([truth.samples_m, truth.boundary_m])
@@ -156,5 +187,5 @@ def score_holes(
         boundary_precision=_ratio(loop_points_near_boundary, total_loop_points),
         boundary_recall=_ratio(covered, len(eligible_boundary)),
         eligible_holes=len(eligible), found_holes=found, loops=len(loops), correct_loops=correct,
-        tolerance_m=tolerance_m, min_area_m2=min_area_m2, matches=tuple(matches),
+        tolerance_m=tolerance_m, min_area_m2=min_area_m2, min_width_m=min_width_m, matches=tuple(matches),
     )
