@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 import numpy.typing as npt
@@ -12,9 +12,10 @@ from scipy.spatial import cKDTree
 
 from scan_area_planner.config import PlannerConfig, SensorModel
 from scan_area_planner.errors import PlannerError
+from scan_area_planner.hole_surface import orient_open_side, surface_points, tile_targets
 from scan_area_planner.occupancy import OccupancyMap, build_occupancy
 from scan_area_planner.plane_fit import Plane, fit_hole_planes
-from scan_area_planner.rectangles import Rectangle, bounding_rectangle, plane_basis, split_rectangle
+from scan_area_planner.rectangles import Rectangle, bounding_rectangle, split_rectangle
 from scan_area_planner.region_sampling import (
     REJECTION_REASONS,
     farthest_point_subset,
@@ -23,7 +24,6 @@ from scan_area_planner.region_sampling import (
     share_between,
     slab_of,
 )
-from scan_area_planner.scan_region import fibonacci_hemisphere
 
 __all__ = [
     "Cluster",
@@ -34,7 +34,6 @@ __all__ = [
     "ScanPlan",
     "Viewpoint",
     "occupancy_for",
-    "orient_open_side",
     "plan_scan_areas",
 ]
 
@@ -142,44 +141,6 @@ class ScanPlan:
         return sum(len(c.positions_m) for c in self.clusters)
 
 
-def orient_open_side(
-    point_m: npt.NDArray[np.float64],
-    normal: npt.NDArray[np.float64],
-    occupancy: OccupancyMap,
-    config: PlannerConfig,
-) -> npt.NDArray[np.float64]:
-    """The plane normal turned towards the open side: the side the scanner looked from.
-
-    On each side, probes over the half-space between d_min and d_max count when they lie in
-    the building's free space and see ``point_m`` through the occupancy (as the TLS stations
-    once did); the side with more wins. Ties fall back to free probes alone, then to the side
-    facing the cloud's centroid.
-    """
-    directions = fibonacci_hemisphere(64)
-    distances = np.linspace(0.5 * config.d_min_m, config.d_max_m, 4)
-    slab = slab_of(config, occupancy.voxel_m)
-    u, v = plane_basis(normal)
-    seen, free = [], []
-    for sign in (1.0, -1.0):
-        basis = np.stack([u, v, sign * normal])
-        probes = (point_m + (directions @ basis)[None, :, :] * distances[:, None, None]).reshape(-1, 3)
-        in_free = occupancy.in_free_space(probes)
-        visible = np.zeros(len(probes), dtype=bool)
-        if in_free.any():
-            starts = probes[in_free]
-            height = (starts - point_m) @ (sign * normal)
-            keep = np.clip(1.0 - slab / np.maximum(height, 1e-9), 0.0, 1.0)
-            ends = starts + (point_m - starts) * keep[:, None]
-            visible[in_free] = ~occupancy.blocked(starts, ends)
-        seen.append(int(visible.sum()))
-        free.append(int(in_free.sum()))
-    for scores in (seen, free):
-        if scores[0] != scores[1]:
-            return normal if scores[0] > scores[1] else -normal
-    towards = float((occupancy.centroid_m - point_m) @ normal)
-    return normal if towards >= 0.0 else -normal
-
-
 def occupancy_for(cloud: object, params: PlannerConfig) -> OccupancyMap:
     """The occupancy map ``plan_scan_areas`` builds from a cloud; build it once to re-plan fast.
 
@@ -195,9 +156,27 @@ def occupancy_for(cloud: object, params: PlannerConfig) -> OccupancyMap:
     )
 
 
-def _halve(
-    rect: Rectangle, loop: npt.NDArray[np.float64] | None, params: PlannerConfig, depth: int
-) -> list[Rectangle]:
+@dataclass(frozen=True)
+class _PlaneSurface:
+    """One plane of a hole: the boundary points that bound its tiles (``loop``, None: keep
+    every tile), its missing surface's grid points and its rim projected onto the plane."""
+
+    loop_m: npt.NDArray[np.float64] | None
+    surface_m: npt.NDArray[np.float64]
+    rim_m: npt.NDArray[np.float64]
+
+    def tiles(self, rect: Rectangle, width_m: float, height_m: float) -> list[Rectangle]:
+        """``rect`` split to tiles of at most ``width_m`` x ``height_m``, each aimed at its part of
+        the surface; a tile holding none of the surface or its rim has nothing to scan and is dropped."""
+        out = []
+        for tile in split_rectangle(rect, width_m, height_m, self.loop_m):
+            targets = tile_targets(tile, self.surface_m, self.rim_m)
+            if targets is not None:
+                out.append(replace(tile, surface_m=targets))
+        return out
+
+
+def _halve(rect: Rectangle, plane: _PlaneSurface, params: PlannerConfig, depth: int) -> list[Rectangle]:
     """Split a rectangle no viewpoint can frame in two along each side long enough, or []."""
     if depth >= params.max_split_depth:
         return []
@@ -206,7 +185,7 @@ def _halve(
     split_h = height / 2.0 if height >= 2.0 * params.min_split_m else height
     if split_w == width and split_h == height:
         return []
-    return split_rectangle(rect, split_w * (1 + 1e-9), split_h * (1 + 1e-9), loop)
+    return plane.tiles(rect, split_w * (1 + 1e-9), split_h * (1 + 1e-9))
 
 
 def _reason_text(n_sampled: int, rejected: dict[str, int]) -> str:
@@ -239,7 +218,8 @@ def plan_scan_areas(
     t0 = time.perf_counter()
     reports: list[HolePlaneReport] = []
     infeasible: list[Infeasible] = []
-    pending: list[tuple[int, int, Rectangle, npt.NDArray[np.float64] | None, int]] = []
+    pending: list[tuple[int, int, Rectangle, _PlaneSurface, int]] = []
+    slab = slab_of(params, occupancy.voxel_m)
     unscanned: list[Rectangle] = []
     for hole in holes:
         boundary = np.asarray(hole.boundary_m, dtype=np.float64)
@@ -263,13 +243,17 @@ def plan_scan_areas(
             continue
         planes = []
         for index, segment in enumerate(fitted.segments):
-            normal = orient_open_side(segment.plane.point_m, segment.plane.normal, occupancy, params)
-            planes.append(Plane(point_m=segment.plane.point_m, normal=normal))
-            rect = bounding_rectangle(segment.points_m, segment.plane.point_m, normal, min_size_m=params.min_rectangle_m)
+            plane = segment.plane
+            outline = boundary if fitted.planar else segment.points_m
+            surface = surface_points(outline, plane.point_m, plane.normal, spacing_m=params.voxel_size_m)
+            normal = orient_open_side(surface, plane.normal, occupancy, params, slab)
+            planes.append(Plane(point_m=plane.point_m, normal=normal))
+            rect = bounding_rectangle(segment.points_m, plane.point_m, normal, min_size_m=params.min_rectangle_m)
             unscanned.append(rect)
-            loop = segment.points_m if fitted.planar else None
-            for tile in split_rectangle(rect, footprint_w, footprint_h, loop):
-                pending.append((hole.hole_id, index, tile, loop, 0))
+            rim = outline - np.outer((outline - plane.point_m) @ normal, normal)
+            surf = _PlaneSurface(segment.points_m if fitted.planar else None, surface, rim)
+            for tile in surf.tiles(rect, footprint_w, footprint_h):
+                pending.append((hole.hole_id, index, tile, surf, 0))
         reports.append(
             HolePlaneReport(
                 hole_id=hole.hole_id,
@@ -293,14 +277,14 @@ def plan_scan_areas(
             [sample_candidates(item[2], params) for item in batch], [item[2] for item in batch],
             sensor, params, occupancy, unscanned,
         )
-        for (hole_id, plane_index, rect, loop, depth), found in zip(batch, found_all, strict=True):
+        for (hole_id, plane_index, rect, surf, depth), found in zip(batch, found_all, strict=True):
             n_sampled += found.n_sampled
             for k, v in found.rejected.items():
                 total_rejected[k] += v
             if not len(found.positions_m) and (found.n_sampled == 0 or found.rejected["field_of_view"]):
-                halves = _halve(rect, loop, params, depth)
+                halves = _halve(rect, surf, params, depth)
                 if halves:
-                    pending.extend((hole_id, plane_index, tile, loop, depth + 1) for tile in halves)
+                    pending.extend((hole_id, plane_index, tile, surf, depth + 1) for tile in halves)
                     continue
             slot: int | None = None
             if len(found.positions_m):

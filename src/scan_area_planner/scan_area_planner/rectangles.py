@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import cached_property
 
 import numpy as np
@@ -12,12 +12,17 @@ import numpy.typing as npt
 __all__ = ["Rectangle", "bounding_rectangle", "inside_polygon", "plane_basis", "split_rectangle"]
 
 _UP = np.array([0.0, 0.0, 1.0])
+_SIN_NEAR_HORIZONTAL = math.sin(math.radians(10.0))
 
 
 @dataclass(frozen=True)
 class Rectangle:
     """Rectangle in a hole plane: centre, in-plane unit axes ``u`` (horizontal) and ``v``, and
-    ``normal`` pointing to the open side; half extents along ``u`` and ``v`` in metres."""
+    ``normal`` pointing to the open side; half extents along ``u`` and ``v`` in metres.
+
+    ``surface_m`` (K x 3, on the plane), when known, are the points of the hole's missing
+    surface a viewpoint of this rectangle must see (see :mod:`scan_area_planner.hole_surface`).
+    """
 
     center_m: npt.NDArray[np.float64]
     u_axis: npt.NDArray[np.float64]
@@ -25,6 +30,7 @@ class Rectangle:
     normal: npt.NDArray[np.float64]
     half_width_m: float
     half_height_m: float
+    surface_m: npt.NDArray[np.float64] | None = field(default=None, compare=False, repr=False)
 
     @cached_property
     def corners_m(self) -> npt.NDArray[np.float64]:
@@ -38,7 +44,9 @@ class Rectangle:
 
     @cached_property
     def targets_m(self) -> npt.NDArray[np.float64]:
-        """Points a viewpoint must see: the four corners and the centre (5 x 3)."""
+        """Points a viewpoint must see: ``surface_m`` when known, else the four corners and the centre (5 x 3)."""
+        if self.surface_m is not None:
+            return self.surface_m
         return np.vstack([self.corners_m, self.center_m])
 
     def distance_m(self, points_m: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
@@ -61,11 +69,13 @@ class Rectangle:
 def plane_basis(normal: npt.NDArray[np.float64]) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
     """In-plane axes: ``u`` horizontal (``z x n``), ``v = n x u`` pointing up the plane.
 
-    For a (near) horizontal plane ``u`` is the map x axis projected into the plane.
+    For a plane within 10 deg of horizontal ``u`` is the map x axis projected into the plane:
+    the horizontal of a floor tilted by a fraction of a degree points anywhere, and would
+    turn its rectangle off the building's axes.
     """
     n = normal / np.linalg.norm(normal)
     u = np.cross(_UP, n)
-    if np.linalg.norm(u) < 1e-3:
+    if np.linalg.norm(u) < _SIN_NEAR_HORIZONTAL:
         x = np.array([1.0, 0.0, 0.0])
         u = x - (x @ n) * n
     u = u / np.linalg.norm(u)

@@ -76,12 +76,13 @@ def _visible_mask(
     sensor: SensorModel,
     occupancy: OccupancyMap,
     slab_m: float,
+    near_m: float,
 ) -> tuple[npt.NDArray[np.bool_], npt.NDArray[np.bool_], npt.NDArray[np.float64], npt.NDArray[np.float64]]:
     yaw, pitch = pointing(positions_m, rect.center_m, sensor)
     fov = in_field_of_view(positions_m, yaw, pitch, rect.targets_m, sensor)
     hidden = np.zeros(len(positions_m), dtype=bool)
     if fov.any():
-        hidden[fov] = occluded(positions_m[fov], rect, occupancy, slab_m=slab_m)
+        hidden[fov] = occluded(positions_m[fov], rect, occupancy, slab_m=slab_m, near_m=near_m)
     return fov, hidden, yaw, pitch
 
 
@@ -160,7 +161,8 @@ def filter_batch(
         targets = np.stack([r.targets_m for r in rects])[owner[idx]]
         normals = np.array([r.normal for r in rects])[owner[idx]]
         reject("occluded", occluded_targets(pos[idx], targets, normals, occupancy,
-                                            slab_m=slab_of(config, occupancy.voxel_m)))
+                                            slab_m=slab_of(config, occupancy.voxel_m),
+                                            near_m=config.ransac_threshold_m))
     out = []
     bounds = np.concatenate([[0], np.cumsum(counts)])
     for i in range(n_rects):
@@ -178,12 +180,14 @@ def filter_batch(
     return out
 
 
-def farthest_point_subset(points_m: npt.NDArray[np.float64], count: int) -> npt.NDArray[np.int64]:
-    """Indices of ``count`` well spread points (greedy farthest-point order from the first)."""
+def farthest_point_subset(
+    points_m: npt.NDArray[np.float64], count: int, first: int = 0
+) -> npt.NDArray[np.int64]:
+    """Indices of ``count`` well spread points (greedy farthest-point order from ``first``), sorted."""
     if len(points_m) <= count:
         return np.arange(len(points_m))
-    chosen = [0]
-    dist = np.linalg.norm(points_m - points_m[0], axis=1)
+    chosen = [first]
+    dist = np.linalg.norm(points_m - points_m[first], axis=1)
     for _ in range(count - 1):
         nxt = int(dist.argmax())
         chosen.append(nxt)
@@ -208,7 +212,7 @@ def share_between(
         return inside, yaw, pitch
     if inside.any():
         fov, hidden, y, p = _visible_mask(
-            positions_m[inside], rect, sensor, occupancy, slab_of(config, occupancy.voxel_m)
+            positions_m[inside], rect, sensor, occupancy, slab_of(config, occupancy.voxel_m), config.ransac_threshold_m
         )
         idx = np.flatnonzero(inside)
         ok[idx] = fov & ~hidden
