@@ -36,7 +36,7 @@ _MAX_GRID_POINTS = 20_000
 _MIN_GRID_POINTS = 20
 _CHUNK_ENTRIES = 4_000_000
 _SIDE_POINTS = 16
-_SIDE_DIRECTIONS = 48
+_SIDE_DIRECTIONS = 64
 _SIDE_DISTANCES = 3
 
 
@@ -123,8 +123,13 @@ def _side_scores(
     config: PlannerConfig,
     slab_m: float,
 ) -> tuple[int, int]:
-    """Free probes in front of ``normal`` that see the surface points, and the free probes."""
+    """Free probes in front of ``normal`` that see the surface points, and the free probes.
+
+    Probes lie in the directions a viewpoint may see the surface from: at least the
+    incidence limit above the plane.
+    """
     directions = fibonacci_hemisphere(_SIDE_DIRECTIONS)
+    directions = directions[directions[:, 2] >= math.sin(math.radians(config.min_incidence_deg))]
     distances = np.linspace(config.d_min_m, config.d_max_m, _SIDE_DISTANCES)
     u, v = plane_basis(normal)
     offsets = ((directions @ np.stack([u, v, normal]))[None, :, :] * distances[:, None, None]).reshape(-1, 3)
@@ -151,7 +156,7 @@ def orient_open_side(
     """The plane normal turned towards the open side: the side the missing surface faces.
 
     For up to 16 spread points of the missing surface (``surface_m``) and each side, probes
-    between d_min and d_max count when they lie in the building's free space and their line
+    between d_min and d_max at no less than the incidence limit count when they lie in the building's free space and their line
     of sight to the point is clear (:func:`~scan_area_planner.visibility.sight_blocked`: a
     ledge's front face or a slab's far face blocks the side behind the surface). The side
     with more wins; ties fall back to free probes alone, then to the side facing the cloud's

@@ -153,8 +153,12 @@ def near_field_blocked(
     group = group.ravel()
     order = np.argsort(group, kind="stable")
     bounds = np.searchsorted(group[order], np.arange(len(keys) + 1))
-    reach = np.array([stretch[order[bounds[g]:bounds[g + 1]]].max() for g in range(len(keys))]) + radius_m
-    for g, idx in enumerate(points.query_ball_point(keys[:, :3], reach)):
+    # one ball per target around the middle of the slab in front of it holds every stretch
+    centres = keys[:, :3] + 0.5 * slab_m * keys[:, 3:]
+    ends = targets_m + ways * stretch[:, None]
+    reach = np.zeros(len(keys))
+    np.maximum.at(reach, group, np.linalg.norm(ends - centres[group], axis=1))
+    for g, idx in enumerate(points.query_ball_point(centres, reach + radius_m)):
         if not idx:
             continue
         rel = points.data[idx] - keys[g, :3]
