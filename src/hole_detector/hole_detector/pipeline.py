@@ -227,36 +227,60 @@ def _distinct_points(
     """Merge points closer than the tolerance before any neighbour query, then query the rest once.
 
     Only points whose x lies within the tolerance of another point's x can be duplicates (one
-    sort finds them); those are grouped by a radius search among themselves. Returns the
-    distinct points, their tree and (k+1)-nearest query, the positions kept, and for every input
-    position the distinct point it became.
+    sort finds them). Exact copies among those are merged by a lexicographic sort (scans that
+    store every point twice are common); the remaining suspects are grouped by a radius search
+    among themselves. Every group keeps its lowest input position. Returns the distinct points,
+    their tree and (k+1)-nearest query, the positions kept, and for every input position the
+    distinct point it became.
     """
     n = xyz.shape[0]
     identity = np.arange(n)
     if n == 0:
         return xyz, None, None, identity, identity
-    order = np.argsort(xyz[:, 0], kind="stable")
-    close = np.flatnonzero(np.diff(xyz[order, 0]) <= tolerance_m)
-    suspects = np.unique(np.concatenate([order[close], order[close + 1]]))
-    keep, rep_of = identity, identity
+    target = identity
+    suspects = _x_neighbours(xyz, identity, tolerance_m)
     if suspects.size:
-        pairs = cKDTree(xyz[suspects]).query_pairs(tolerance_m, output_type="ndarray")
+        target = identity.copy()
+        target[suspects] = suspects[_first_of_exact_copies(xyz[suspects])]
+        near = _x_neighbours(xyz, suspects[target[suspects] == suspects], tolerance_m)
+        pairs = cKDTree(xyz[near]).query_pairs(tolerance_m, output_type="ndarray")
         if pairs.size:
-            m = suspects.size
+            m = near.size
             graph = coo_matrix((np.ones(pairs.shape[0], dtype=np.int8), (pairs[:, 0], pairs[:, 1])), shape=(m, m))
             _, labels = connected_components(graph, directed=False)
             first = np.full(labels.max() + 1, n, dtype=np.int64)
-            np.minimum.at(first, labels, suspects)
-            target = identity.copy()
-            target[suspects] = first[labels]
-            keep = np.flatnonzero(target == identity)
-            position = np.empty(n, dtype=np.int64)
-            position[keep] = np.arange(keep.size)
-            rep_of = position[target]
-    distinct = xyz[keep] if keep.size < n else xyz
+            np.minimum.at(first, labels, near)
+            group_of = identity.copy()
+            group_of[near] = first[labels]
+            target = group_of[target]
+    keep = np.flatnonzero(target == identity)
+    rep_of, distinct = identity, xyz
+    if keep.size < n:
+        position = np.empty(n, dtype=np.int64)
+        position[keep] = np.arange(keep.size)
+        rep_of = position[target]
+        distinct = xyz[keep]
     tree = cKDTree(distinct)
     knn = knn_query(tree, distinct, k) if keep.size > k else None
     return distinct, tree, knn, keep, rep_of
+
+
+def _x_neighbours(xyz: np.ndarray, among: np.ndarray, tolerance_m: float) -> np.ndarray:
+    """Positions of ``among`` whose x lies within the tolerance of another one's x, ascending."""
+    order = among[np.argsort(xyz[among, 0], kind="stable")]
+    close = np.flatnonzero(np.diff(xyz[order, 0]) <= tolerance_m)
+    return np.unique(np.concatenate([order[close], order[close + 1]]))
+
+
+def _first_of_exact_copies(xyz: np.ndarray) -> np.ndarray:
+    """For every point the lowest row holding exactly the same coordinates."""
+    order = np.lexsort((xyz[:, 2], xyz[:, 1], xyz[:, 0]))
+    ordered = xyz[order]
+    starts = np.concatenate([[0], np.flatnonzero((ordered[1:] != ordered[:-1]).any(axis=1)) + 1])
+    first = np.minimum.reduceat(order, starts)
+    target = np.empty(xyz.shape[0], dtype=np.int64)
+    target[order] = np.repeat(first, np.diff(np.append(starts, xyz.shape[0])))
+    return target
 
 
 def _resolve_scale(cfg: DetectorConfig, spacing_m: float, epsilon_m: float) -> ResolvedScale:
