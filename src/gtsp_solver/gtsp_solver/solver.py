@@ -12,12 +12,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from gtsp_solver.construction import insertion_tour
 from gtsp_solver.errors import InfeasibleError
 from gtsp_solver.focused_search import changed_clusters, focused_local_search
 from gtsp_solver.instance import GtspInstance, Tour
 from gtsp_solver.local_search import (
     cluster_distances,
-    cluster_optimize,
     local_search,
     ruin_recreate,
     sequence_cost,
@@ -42,7 +42,8 @@ class SolverConfig:
     ruined cluster is reinserted only beside its ``ruin_near`` nearest clusters (0: anywhere);
     there the first ``anneal_fraction`` of the run (with ``max_generations``: that fraction of
     its ``population_size`` children) follows one annealed trajectory (``anneal_temperature``
-    mean edges, see ``_anneal``) before the population takes over, and with
+    mean edges, see ``_anneal``) before the population takes over, restarted after
+    ``anneal_patience`` children without gain on its own best (0: never), and with
     ``two_opt_repick`` the local search also tries 2-opt moves that re-pick the nodes at both
     ends of the reversed segment.
     """
@@ -63,6 +64,7 @@ class SolverConfig:
     ruin_near: int = 12
     anneal_fraction: float = 0.7
     anneal_temperature: float = 0.01
+    anneal_patience: int = 30
     two_opt_repick: bool = True
     max_generations: int | None = None
     target_cost: float | None = None
@@ -98,6 +100,8 @@ class SolverConfig:
         if not self.anneal_temperature > 0:
             raise ValueError(f"anneal_temperature must be positive, got "
                              f"{self.anneal_temperature}")
+        if self.anneal_patience < 0:
+            raise ValueError(f"anneal_patience must be >= 0, got {self.anneal_patience}")
         if self.max_generations is not None and self.max_generations < 0:
             raise ValueError(f"max_generations must be >= 0, got {self.max_generations}")
 
@@ -258,10 +262,10 @@ class _Memetic:
         return float(sequence_cost(mo.D, mo.X, mo.zin, t))
 
     def improve(self, t: np.ndarray, *parents: np.ndarray) -> np.ndarray:
-        """Local optimum from ``t``; with ``focused`` and parents, searched first only where
-        ``t`` differs from every parent (don't-look bits)."""
+        """Local optimum from ``t``; with ``focused``, by the don't-look-bit search, begun
+        only where ``t`` differs from every parent (everywhere without parents)."""
         mo = self.model
-        if self.focused and parents:
+        if self.focused:
             dirty = np.ones(self.m, dtype=bool)
             for parent in parents:
                 dirty &= changed_clusters(t, parent, mo.cluster_of, self.m)
@@ -273,29 +277,14 @@ class _Memetic:
                             self.nbr, mo.eps, self.config.max_or_opt_len)
 
     def seed_tour(self) -> np.ndarray:
-        """A tour through one representative node per cluster (the most central one), ordered
-        by local search over the representatives alone, then given its best nodes by CO."""
+        """A tour by random-order cheapest insertion of whole clusters, each with its best
+        node: it follows the geometry of the nodes, where a tour through one central node per
+        cluster misleads when clusters overlap (150 clusters of 100 viewpoints, 16 starts:
+        the first local optimum is 15% above the best known tour from central nodes, 10%
+        from insertion)."""
         mo = self.model
-        if mo.D.shape[0] > 0:
-            centrality = mo.D.sum(axis=0) + mo.D.sum(axis=1)
-        else:
-            centrality = np.zeros(mo.cluster_of.size)
-        reps = np.empty(self.m, dtype=np.int64)
-        n_real = mo.X.shape[0]
-        for c in range(self.m):
-            nodes = mo.members[mo.offsets[c]:mo.offsets[c + 1]]
-            if mo.D.shape[0] == 0 and nodes.size > 1 and (nodes < n_real).all():
-                pts = mo.X[nodes]
-                score = np.linalg.norm(pts - pts.mean(axis=0), axis=1)
-            else:
-                score = centrality[nodes]
-            reps[c] = nodes[int(np.argmin(score))]
-        singles = np.arange(self.m + 1, dtype=np.int64)
-        t = reps[self.rng.permutation(self.m)]
-        t = local_search(mo.D, mo.X, _member_coords(mo.X, reps), mo.zin, t, reps, singles,
-                         mo.cluster_of, self.nbr, mo.eps, self.config.max_or_opt_len)
-        return cluster_optimize(mo.D, mo.X, mo.XM, mo.zin, t, mo.members, mo.offsets,
-                                mo.cluster_of)
+        return insertion_tour(mo.D, mo.X, mo.XM, mo.zin, mo.members, mo.offsets, mo.cluster_of,
+                              self.rng.permutation(self.m))
 
     def random_tour(self) -> np.ndarray:
         mo = self.model
@@ -356,18 +345,28 @@ class _Memetic:
 
 
 def _anneal(run: _Memetic, t: np.ndarray, c: float, t0: float, budget: int | None,
-            target: float, trace: list[tuple[float, float]]) -> tuple[np.ndarray, float]:
+            target: float, trace: list[tuple[float, float]]
+            ) -> tuple[np.ndarray, float, list[tuple[np.ndarray, float]]]:
     """Single-trajectory phase (GLNS-like, Smith and Imeson 2017): a ruin-and-recreate child of
     the current tour, polished by local search, replaces it by the Metropolis rule at a
     temperature of ``anneal_temperature`` mean edges cooled geometrically to a hundredth, for
     ``anneal_fraction`` of the time limit or ``budget`` children (on large clusters one
-    trajectory climbs faster than a population of a few tours). Returns the best tour and
-    cost; appends its improvements to ``trace``."""
+    trajectory climbs faster than a population of a few tours).
+
+    A trajectory whose best has not improved for ``anneal_patience`` children is stuck in
+    its basin (which depends on the start: 1 s runs from 16 starts ended 0.1% to 3.4% above
+    the best known tour): it ends, and the next one starts from a new insertion tour, or, once
+    two have ended, from a crossover of the best trajectory's tour with another's. Returns
+    the best tour and cost and each trajectory's best tour and cost (the population seeds);
+    appends the improvements to ``trace``."""
     cfg = run.config
     eps = run.model.eps
     span = cfg.anneal_fraction * cfg.time_limit_s
     temp0 = cfg.anneal_temperature * c / run.m
     best_t, best_c = t, c
+    own_t, own_c = t, c
+    ended: list[tuple[np.ndarray, float]] = []
+    idle = 0
     done = 0
     while True:
         if budget is None:
@@ -375,16 +374,35 @@ def _anneal(run: _Memetic, t: np.ndarray, c: float, t0: float, budget: int | Non
         else:
             frac = done / budget if budget else 1.0
         if frac >= 1.0 or best_c <= target:
-            return best_t, best_c
-        child = run.improve(run.ruin(t), t)
-        cc = run.cost(child)
-        done += 1
-        temp = temp0 * 0.01 ** frac
-        if cc < c - eps or run.rng.random() < math.exp(-(cc - c) / temp):
+            ended.append((own_t, own_c))
+            return best_t, best_c, ended
+        if cfg.anneal_patience and idle >= cfg.anneal_patience:
+            ended.append((own_t, own_c))
+            if len(ended) >= 2:
+                ranked = sorted(ended, key=lambda e: e[1])
+                a = ranked[0][0]
+                b = ranked[int(run.rng.integers(1, len(ranked)))][0]
+                t = run.improve(run.crossover(a, b), a, b)
+            else:
+                t = run.improve(run.seed_tour())
+            c = run.cost(t)
+            own_t, own_c = t, c
+            idle = 0
+        else:
+            child = run.improve(run.ruin(t), t)
+            cc = run.cost(child)
+            done += 1
+            idle += 1
+            temp = temp0 * 0.01 ** frac
+            if not (cc < c - eps or run.rng.random() < math.exp(-(cc - c) / temp)):
+                continue
             t, c = child, cc
-            if c < best_c - eps:
-                best_t, best_c = t, c
-                trace.append((time.perf_counter() - t0, best_c))
+            if c < own_c - eps:
+                own_t, own_c = t, c
+                idle = 0
+        if c < best_c - eps:
+            best_t, best_c = t, c
+            trace.append((time.perf_counter() - t0, best_c))
 
 
 def _finish(instance: GtspInstance, model: _Model, t: np.ndarray) -> Tour:
@@ -429,10 +447,18 @@ def solve(instance: GtspInstance, config: SolverConfig | None = None) -> SolveRe
         pop_size = int(np.clip(cfg.time_limit_s / (_SEARCHES_PER_MEMBER * t_ls), 4,
                                cfg.population_size))
     n_elite = max(1, round(cfg.elite_fraction * pop_size))
+    others: list[np.ndarray] = []
     if grow_from_seed and cfg.anneal_fraction > 0:
         budget = (None if cfg.max_generations is None
                   else round(cfg.anneal_fraction * cfg.max_generations * pop_size))
-        best_t, best_c = _anneal(run, best_t, best_c, t0, budget, target, trace)
+        best_t, best_c, ended = _anneal(run, best_t, best_c, t0, budget, target, trace)
+        # the other trajectories' bests of distinct costs, cheapest first: a first population
+        # across basins
+        kept = [best_c]
+        for other_t, other_c in sorted(ended, key=lambda e: e[1]):
+            if all(abs(other_c - k) > model.eps for k in kept):
+                others.append(other_t)
+                kept.append(other_c)
 
     def out_of_budget() -> bool:
         if cfg.max_generations is not None:
@@ -441,6 +467,8 @@ def solve(instance: GtspInstance, config: SolverConfig | None = None) -> SolveRe
 
     while not out_of_budget():
         pop = [best_t] if restarts == 0 or cfg.keep_best_on_restart else []
+        if restarts == 0:
+            pop.extend(others[:pop_size - 1])
         while len(pop) < pop_size and not (
                 cfg.max_generations is None and time.perf_counter() >= deadline):
             if grow_from_seed and restarts == 0:
