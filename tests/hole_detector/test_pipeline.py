@@ -92,6 +92,22 @@ def test_near_duplicates_merge_and_points_sharing_only_x_do_not(make_annulus) ->
     assert np.array_equal(result.probabilities.combined[len(points) : len(points) + 300], result.probabilities.combined[:300])
 
 
+def test_exact_and_near_copies_of_a_point_become_that_point(make_annulus) -> None:
+    points = make_annulus()
+    on_rim = np.flatnonzero(radial(points) < 0.17)
+    rim = points[on_rim]
+    m = len(rim)
+    cloud = np.vstack([rim + np.array([0.0, 4e-8, 0.0]), points, rim])
+    result = detect_holes(cloud, DetectorConfig(duplicate_tolerance_m=1e-7))
+    assert result.params["distinct_points"] == len(points)
+    assert f"merged {2 * m} duplicate points" in result.warnings
+    combined = result.probabilities.combined
+    assert np.array_equal(combined[-m:], combined[:m])
+    loop = result.holes[0].indices
+    merged_away = np.concatenate([m + on_rim, np.arange(m + len(points), len(cloud))])
+    assert (loop < m).any() and not np.isin(loop, merged_away).any()  # each group keeps its lowest position
+
+
 def test_fewer_points_than_k_lowers_k_with_a_warning() -> None:
     points = np.random.default_rng(0).uniform(size=(12, 3))
     result = detect_holes(points, DetectorConfig(k_neighbours=20))
