@@ -101,13 +101,17 @@ def run_viewpoints(args: argparse.Namespace) -> int:
           f"{args.long_limit:g} s" + (f" and the runs of {args.reference_from}" if earlier else "")
           + f"; load average {os.getloadavg()}")
     print(f"{'instance':12s} {'reference':>10s} {'seed':>4s} {'cost':>10s} {'gap%':>7s} "
-          f"{'ttb_s':>6s} {'to_ref_s':>8s}")
+          f"{'ttb_s':>6s} {'to_ref_s':>8s} {'cpu_s':>6s}")
     for spec in args.viewpoint_sizes.split(","):
         m, size = (int(v) for v in spec.split("x"))
         instance = viewpoint_instance_like(m, size, seed=m * 1000 + size)
-        long_costs = [solve(instance, SolverConfig(time_limit_s=args.long_limit,
-                                                   seed=100 + s)).cost
-                      for s in range(args.long_runs)]
+        long_costs = []
+        for s in range(args.long_runs):
+            long_costs.append(solve(instance, SolverConfig(time_limit_s=args.long_limit,
+                                                           seed=100 + s)).cost)
+            write_partial(args.name, args, rows,
+                          [*references, {"instance": instance.name,
+                                         "long_run_costs": long_costs}])
         before = earlier.get(instance.name, [])
         ref = min(long_costs + before)
         references.append({"instance": instance.name, "reference": ref,
@@ -115,17 +119,20 @@ def run_viewpoints(args: argparse.Namespace) -> int:
                            "best_earlier_cost": min(before) if before else None,
                            "load_avg": os.getloadavg()})
         for seed in range(args.seeds):
+            cpu0 = time.process_time()
             res = solve(instance, SolverConfig(time_limit_s=args.limit, seed=seed))
+            cpu_s = time.process_time() - cpu0
             gap = 100.0 * (res.cost / ref - 1.0)
             to_ref = time_to_reach(res.trace, ref)
             rows.append({"instance": instance.name, "m": m, "cluster_size": size, "seed": seed,
                          "reference": ref, "cost": res.cost, "gap_pct": gap,
                          "time_to_best_s": res.time_to_best_s, "time_to_reference_s": to_ref,
-                         "seconds": res.seconds, "generations": res.generations,
-                         "load_avg": os.getloadavg()})
+                         "seconds": res.seconds, "cpu_s": cpu_s,
+                         "generations": res.generations, "load_avg": os.getloadavg()})
             print(f"{instance.name:12s} {ref:10.3f} {seed:4d} {res.cost:10.3f} {gap:7.3f} "
                   f"{res.time_to_best_s:6.2f} "
-                  f"{'-' if to_ref is None else f'{to_ref:.2f}':>8s}", flush=True)
+                  f"{'-' if to_ref is None else f'{to_ref:.2f}':>8s} {cpu_s:6.2f}", flush=True)
+            write_partial(args.name, args, rows, references)
     summary = {"limit_s": args.limit, "long_runs": args.long_runs,
                "long_limit_s": args.long_limit, "reference_from": args.reference_from and Path(args.reference_from).name,
                "mean_gap_pct": statistics.fmean(r["gap_pct"] for r in rows),
@@ -137,15 +144,19 @@ def run_viewpoints(args: argparse.Namespace) -> int:
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps({"summary": summary, "references": references, "runs": rows},
                               indent=2) + "\n")
+    (out.parent / f"{args.name}.partial.json").unlink(missing_ok=True)
     return 0
 
 
-def write_partial(name: str, args: argparse.Namespace, rows: list[dict]) -> None:
+def write_partial(name: str, args: argparse.Namespace, rows: list[dict],
+                  references: list[dict] | None = None) -> None:
     """Save the runs so far, so an interrupted multi-hour run keeps what it measured."""
     out = ROOT / "bench" / "results" / f"{name}.partial.json"
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps({"limit_s": args.limit, "seeds": args.seeds, "runs": rows},
-                              indent=2) + "\n")
+    doc: dict = {"limit_s": args.limit, "seeds": args.seeds, "runs": rows}
+    if references is not None:
+        doc["references"] = references
+    out.write_text(json.dumps(doc, indent=2) + "\n")
 
 
 def main() -> int:

@@ -41,11 +41,11 @@ class SolverConfig:
     runs CO only within ``co_window`` positions of what changed (0: over the whole tour) and a
     ruined cluster is reinserted only beside its ``ruin_near`` nearest clusters (0: anywhere);
     there the first ``anneal_fraction`` of the run (with ``max_generations``: that fraction of
-    its ``population_size`` children) follows one annealed trajectory (``anneal_temperature``
-    mean edges, see ``_anneal``) before the population takes over, restarted after
-    ``anneal_patience`` children without gain on its own best (0: never), and with
-    ``two_opt_repick`` the local search also tries 2-opt moves that re-pick the nodes at both
-    ends of the reversed segment.
+    its ``population_size`` children) follows annealed trajectories (``anneal_temperature``
+    mean edges, see ``_anneal``), each ended after ``anneal_patience`` children without gain
+    on its own best (0: one trajectory), before the population takes over from their bests;
+    with ``two_opt_repick`` the local search also tries 2-opt moves that re-pick the nodes at
+    both ends of the reversed segment.
     """
 
     time_limit_s: float = 10.0
