@@ -5,10 +5,15 @@ For each seed of the default scene (``holefill scene``), the scene's cloud goes 
 twice in the same process: ``ours`` (clearance, free-space, FOV and occlusion checks) and
 ``thesis`` (``obstacle_checks=False``, the thesis' assumption of no obstacles). Each emitted
 viewpoint is then checked against the scene *mesh* (not the cloud): does the ray to its
-target (and to all five rectangle points) reach it, and is it clear of every surface?
+target (and to all five targets: points of the hole's missing surface) reach it, and is it
+clear of every surface? ``truth_seen`` asks what the viewpoints are for: of the reachable
+truth-hole area inside the detected loops, how much the planned viewpoints of each loop see
+under the flight LiDAR (``SensorReach``: range, level vertical FOV, incidence, mesh line of
+sight), ``expected`` when the tour picks any one viewpoint per cluster. It predicts the
+flight's fill without flying (no GTSP, no transit scans).
 A separate timing plans 100 holes (the seed-0 truth holes topped up with detected ones).
 
-    python bench/plan.py [--seeds 0 1 2 3 4] [--work /tmp/holefill_plan_bench]
+    python bench/plan.py [--seeds 0 1 2 3 4] [--work /tmp/holefill_plan_bench] [--results FILE]
 
 Prints a table and writes bench/results/plan.json. Times are wall clock and process CPU
 (the machine is shared: CPU time is the fairer number); ``plan s`` includes building the
@@ -19,6 +24,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import subprocess
 import sys
 import time
@@ -30,6 +36,8 @@ from holefill.cloud_io import read_points
 from scan_area_planner.areas_json import read_holes
 from scan_area_planner.config import PlannerConfig, SensorModel
 from scan_area_planner.pipeline import HoleInput, ScanPlan, occupancy_for, plan_scan_areas
+from uav_sim_bridge.evaluation.loss_attribution import SensorReach, inside_loops
+from uav_sim_bridge.evaluation.truth_io import load_truth
 from uav_sim_bridge.raycast import MeshRaycaster
 from uav_sim_bridge.scene.mesh_io import load_mesh
 
@@ -87,6 +95,43 @@ def truth_check(plan: ScanPlan, raycaster: MeshRaycaster, clearance_m: float) ->
     }
 
 
+def _seen_share(
+    samples_m: np.ndarray, normals: np.ndarray, viewpoints_m: np.ndarray, raycaster: MeshRaycaster, reach: SensorReach
+) -> np.ndarray:
+    """Per truth sample, the share of the viewpoints that see it under ``reach``."""
+    s, n = np.repeat(samples_m, len(viewpoints_m), 0), np.repeat(normals, len(viewpoints_m), 0)
+    v = np.tile(viewpoints_m, (len(samples_m), 1))
+    d = v - s
+    length = np.maximum(np.linalg.norm(d, axis=1), 1e-12)
+    elevation = np.degrees(np.arcsin(np.clip(-d[:, 2] / length, -1.0, 1.0)))
+    ok = ((length >= reach.min_range_m) & (length <= reach.max_range_m)
+          & (np.abs(elevation) <= reach.vertical_fov_deg / 2.0)
+          & (np.abs(np.einsum("ij,ij->i", n, d)) / length >= np.cos(np.radians(reach.max_incidence_deg))))
+    seen = np.zeros(len(s), dtype=bool)
+    if ok.any():
+        seen[ok] = raycaster.visible(v[ok], s[ok], tolerance_m=0.02)
+    return seen.reshape(len(samples_m), len(viewpoints_m)).mean(axis=1)
+
+
+def truth_seen(plan: ScanPlan, holes: list[HoleInput], folder: Path, raycaster: MeshRaycaster) -> dict[str, float]:
+    """Reachable truth-hole area (m^2) inside the detected loops and the part the plan's viewpoints see."""
+    truth = load_truth(folder)
+    reach = SensorReach()
+    area = truth.area_m2 * truth.reachable
+    inside = inside_loops(truth.points_m, [h.boundary_m for h in holes], depth_window_m=1.0)
+    miss, seen_any = np.ones(len(area)), np.zeros(len(area), dtype=bool)
+    for k, hole in enumerate(holes):
+        rows = np.flatnonzero(inside[:, k] & truth.reachable)
+        for cluster in (c for c in plan.clusters if c.hole_id == hole.hole_id):
+            if len(rows):
+                share = _seen_share(truth.points_m[rows], truth.normals[rows], cluster.positions_m, raycaster, reach)
+                miss[rows] *= 1.0 - share
+                seen_any[rows] |= share > 0
+    detected = inside.any(axis=1)
+    return {"reachable_m2": float(area.sum()), "in_loops_m2": float((area * detected).sum()),
+            "seen_any_m2": float((area * seen_any).sum()), "expected_m2": float((area * (1.0 - miss)).sum())}
+
+
 def summarise(plan: ScanPlan, n_holes: int) -> dict[str, Any]:
     """Counts per hole and the share of samples each check rejected."""
     covered = {c.hole_id for c in plan.clusters}
@@ -119,11 +164,13 @@ def main() -> int:
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3, 4])
     parser.add_argument("--kind", default="church")
     parser.add_argument("--work", type=Path, default=Path("/tmp/holefill_plan_bench"))
+    parser.add_argument("--results", type=Path, default=RESULTS, help="JSON to write")
     args = parser.parse_args()
     sensor = SensorModel.ouster_os0_64()
     ours = PlannerConfig()
     thesis = PlannerConfig(obstacle_checks=False)
     rows: list[dict[str, Any]] = []
+    load_before = os.getloadavg()
     first_folder = None
     for seed in args.seeds:
         folder = args.work / f"{args.kind}_{seed}"
@@ -147,9 +194,11 @@ def main() -> int:
             "seed": seed, "cloud_points": len(cloud), **prep,
             "ours": {"plan_s": cold_s, "plan_cpu_s": cold_cpu_s, "plan_warm_s": warm_s,
                      "plan_warm_cpu_s": warm_cpu_s, "timings_s": plan.timings_s,
-                     **summarise(plan, len(holes)), "truth": truth_check(plan, raycaster, ours.clearance_m)},
+                     **summarise(plan, len(holes)), "truth": truth_check(plan, raycaster, ours.clearance_m),
+                     "truth_seen": truth_seen(plan, holes, folder, raycaster)},
             "thesis": {"plan_warm_s": peer_s, "plan_warm_cpu_s": peer_cpu_s, **summarise(peer, len(holes)),
-                       "truth": truth_check(peer, raycaster, ours.clearance_m)},
+                       "truth": truth_check(peer, raycaster, ours.clearance_m),
+                       "truth_seen": truth_seen(peer, holes, folder, raycaster)},
         })
     scale: dict[str, Any] = {}
     if first_folder is not None:
@@ -172,7 +221,7 @@ def main() -> int:
 
     print("plan s / cpu s: ours from the cloud (occupancy map included), thesis on the prebuilt map")
     print(f"{'seed':>4} {'method':>7} {'holes':>5} {'cov':>4} {'clus':>5} {'vps':>5} {'samp/h':>7} "
-          f"{'plan s':>7} {'cpu s':>6} {'sees':>7} {'all5':>7} {'<clr':>5} {'in':>4}  rejected share (clr/free/fov/occ)")
+          f"{'plan s':>7} {'cpu s':>6} {'sees':>7} {'all5':>7} {'<clr':>5} {'in':>4} {'seen m2':>13}  rejected share (clr/free/fov/occ)")
     for r in rows:
         for name in ("ours", "thesis"):
             m = r[name]
@@ -183,7 +232,8 @@ def main() -> int:
                   f"{m['viewpoints']:>5} {m['samples_per_hole']:>7.1f} {plan_s:>7.2f} "
                   f"{m.get('plan_cpu_s', m['plan_warm_cpu_s']):>6.2f} "
                   f"{t.get('sees_target', float('nan')):>7.3f} {t.get('sees_all_five', float('nan')):>7.3f} "
-                  f"{t.get('within_clearance_of_mesh', 0):>5} {t.get('inside_mesh', 0):>4}  "
+                  f"{t.get('within_clearance_of_mesh', 0):>5} {t.get('inside_mesh', 0):>4} "
+                  f"{m['truth_seen']['expected_m2']:>6.2f}/{m['truth_seen']['in_loops_m2']:<6.2f}  "
                   f"{rej['clearance']:.2f}/{rej['outside_free_space']:.2f}/{rej['field_of_view']:.2f}/{rej['occluded']:.2f}")
     totals = {}
     for name in ("ours", "thesis"):
@@ -192,10 +242,14 @@ def main() -> int:
         five = sum(r[name]["truth"].get("sees_all_five", 0) * r[name]["truth"].get("viewpoints", 0) for r in rows)
         near = sum(r[name]["truth"].get("within_clearance_of_mesh", 0) for r in rows)
         inside = sum(r[name]["truth"].get("inside_mesh", 0) for r in rows)
+        expected = sum(r[name]["truth_seen"]["expected_m2"] for r in rows)
+        in_loops = sum(r[name]["truth_seen"]["in_loops_m2"] for r in rows)
         totals[name] = {"viewpoints": vps, "sees_target": seen / max(vps, 1), "sees_all_five": five / max(vps, 1),
-                        "within_clearance_of_mesh": near, "inside_mesh": inside}
+                        "within_clearance_of_mesh": near, "inside_mesh": inside,
+                        "truth_seen_expected_m2": expected, "truth_in_loops_m2": in_loops}
         print(f"all seeds {name:>7}: {vps} viewpoints, sees target {totals[name]['sees_target']:.4f}, "
-              f"sees all five {totals[name]['sees_all_five']:.4f}, within clearance {near}, inside {inside}")
+              f"sees all five {totals[name]['sees_all_five']:.4f}, within clearance {near}, inside {inside}, "
+              f"truth seen {expected:.2f} of {in_loops:.2f} m2 in the loops")
     if scale:
         print(f"100 holes (seed {args.seeds[0]} truth + detected): {scale['plan_s']:.2f} s wall, "
               f"{scale['plan_cpu_s']:.2f} s CPU "
@@ -203,11 +257,12 @@ def main() -> int:
               f"{scale['clusters']} clusters, {scale['viewpoints']} viewpoints, "
               f"sees target {scale['truth'].get('sees_target', float('nan')):.4f}, "
               f"within clearance {scale['truth'].get('within_clearance_of_mesh', 0)}")
-    RESULTS.parent.mkdir(parents=True, exist_ok=True)
-    RESULTS.write_text(json.dumps({"kind": args.kind, "seeds": args.seeds, "sensor": "ouster_os0_64",
-                                   "visible_tolerance_m": VISIBLE_TOLERANCE_M, "rows": rows,
+    args.results.parent.mkdir(parents=True, exist_ok=True)
+    args.results.write_text(json.dumps({"kind": args.kind, "seeds": args.seeds, "sensor": "ouster_os0_64",
+                                   "visible_tolerance_m": VISIBLE_TOLERANCE_M,
+                                   "load_average": {"before": load_before, "after": os.getloadavg()}, "rows": rows,
                                    "totals": totals, "hundred_holes": scale}, indent=1, default=float) + "\n")
-    print(f"written {RESULTS}")
+    print(f"written {args.results}")
     return 0
 
 
