@@ -90,3 +90,13 @@ def test_inside_loops_respects_the_depth_window(wall) -> None:
     points = np.array([[0.0, 2.0, 1.5], [0.0, 2.8, 1.5], [0.0, 4.0, 1.5], [1.5, 2.0, 1.5]])
     inside = inside_loops(points, [hole_loop()], depth_window_m=1.0)
     assert inside[:, 0].tolist() == [True, True, False, False]
+
+
+def test_the_nearest_loop_plane_owns_a_point_held_by_two() -> None:
+    square = np.array([[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]])
+    top = np.column_stack([square, np.full(4, 2.3)])
+    underside = np.column_stack([square, np.full(4, 1.3)])
+    again = np.column_stack([square * 1.1, np.full(4, 2.35)])
+    points = np.array([[0.0, 0.0, 1.3], [0.0, 0.0, 2.3], [0.0, 0.0, 1.8]])
+    inside = inside_loops(points, [top, underside, again], depth_window_m=1.0)
+    assert inside.tolist() == [[False, True, False], [True, False, True], [True, True, True]]

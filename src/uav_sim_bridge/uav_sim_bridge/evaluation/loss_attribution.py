@@ -7,7 +7,7 @@ Every reachable truth sample left unfilled gets the first cause that applies, in
   (level mount) and incidence limit: the truth calls it reachable under its own, looser
   sensor model (only with a mesh; an evaluation artefact, not a loss of the pipeline);
 * ``not_detected``: no detected loop holds it (its polygon on the loop's best-fit plane,
-  within ``depth_window_m`` of that plane);
+  within ``depth_window_m`` of that plane, and no other loop's plane much nearer);
 * ``not_planned``: only loops the planner gave no viewpoint cluster hold it;
 * ``out_of_range``: no scan was taken within the LiDAR's range of it;
 * ``outside_fov``: scans in range, but it lies outside the vertical field of view of each
@@ -135,13 +135,24 @@ class LossAttribution:
 
 
 def inside_loops(
-    points_m: npt.NDArray[np.float64], loops: Sequence[npt.NDArray[np.float64]], depth_window_m: float
+    points_m: npt.NDArray[np.float64],
+    loops: Sequence[npt.NDArray[np.float64]],
+    depth_window_m: float,
+    *,
+    shared_depth_m: float = 0.1,
 ) -> npt.NDArray[np.bool_]:
-    """Per point and loop (N x L): does the loop's polygon, on its best-fit plane, hold the point within ``depth_window_m``?"""
+    """Per point and loop (N x L): does the loop hold the point?
+
+    A loop holds a point whose projection on the loop's best-fit plane lies in its polygon within
+    ``depth_window_m`` of the plane, and no other such loop's plane is nearer by more than
+    ``shared_depth_m``: the top and the underside of a ledge each own their own surface (the
+    same hole found again in a later round shares it).
+    """
     out = np.zeros((len(points_m), len(loops)), dtype=bool)
     if not len(points_m):
         return out
     tree = cKDTree(points_m)
+    hits, owners, depths = [], [], []
     for k, loop in enumerate(loops):
         if len(loop) < 3:
             continue
@@ -153,8 +164,17 @@ def inside_loops(
         uvd = (points_m[idx] - centroid) @ basis.T
         near = np.abs(uvd[:, 2]) <= depth_window_m
         loop_uv = (loop - centroid) @ basis[:2].T
-        hit = idx[near][PolygonPath(loop_uv).contains_points(uvd[near, :2])]
-        out[hit, k] = True
+        held = PolygonPath(loop_uv).contains_points(uvd[near, :2])
+        hits.append(idx[near][held])
+        owners.append(np.full(int(held.sum()), k, dtype=np.int64))
+        depths.append(np.abs(uvd[near, 2][held]))
+    if not hits:
+        return out
+    hit, owner, depth = np.concatenate(hits), np.concatenate(owners), np.concatenate(depths)
+    nearest = np.full(len(points_m), np.inf)
+    np.minimum.at(nearest, hit, depth)
+    keep = depth <= nearest[hit] + shared_depth_m
+    out[hit[keep], owner[keep]] = True
     return out
 
 
