@@ -274,3 +274,21 @@ def test_no_tour_of_finite_cost_raises() -> None:
     instance = GtspInstance(clusters=tuple(np.array([k]) for k in range(3)), cost_matrix=matrix)
     with pytest.raises(InfeasibleError, match="no tour of finite cost"):
         solve(instance, FAST)
+
+
+def test_restarted_trajectories_are_deterministic_and_their_best_is_kept() -> None:
+    instance = _large_cluster_instance(13, m=10)
+    ends = []
+    for _ in range(2):
+        run = _Memetic(_prepare(instance), SolverConfig(seed=4, anneal_patience=3))
+        run.focused = True
+        t = run.improve(run.seed_tour())
+        best_t, best_c, ended = _anneal(run, t, run.cost(t), time.perf_counter(), 40,
+                                        -math.inf, [])
+        ends.append((best_t.tolist(), [c for _, c in ended]))
+        instance.check_tour(best_t.tolist())
+        # three trajectories or more: from the start, a new insertion tour, then crossovers
+        assert len(ended) >= 3
+        assert best_c == pytest.approx(min(c for _, c in ended))
+        assert all(c == pytest.approx(run.cost(e)) for e, c in ended)
+    assert ends[0] == ends[1]
