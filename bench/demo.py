@@ -69,7 +69,7 @@ def main() -> int:
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     parser.add_argument("--iterations", type=int, default=3)
     parser.add_argument("--out", type=Path, default=Path("/tmp/holefill_bench_demo"))
-    parser.add_argument("--domain-id", type=int, default=61)
+    parser.add_argument("--domain-id", type=int, help="ROS domain of seed 0, +1 per seed (default: free ones from 42)")
     parser.add_argument("--speed-factor", type=float, default=5.0)
     args = parser.parse_args()
     rows = []
@@ -79,7 +79,7 @@ def main() -> int:
         try:
             report = run_demo(
                 DemoSettings(out_dir=args.out / f"seed_{seed}", seed=seed, iterations=args.iterations,
-                             speed_factor=args.speed_factor, domain_id=args.domain_id + seed),
+                             speed_factor=args.speed_factor, domain_id=None if args.domain_id is None else args.domain_id + seed),
                 Progress(True),
             )
         except EvaluationError as exc:

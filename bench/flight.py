@@ -337,14 +337,15 @@ def _wait_until_quiet(bag: Path, quiet_s: float = 3.0, timeout_s: float = 120.0)
 
 def bench_recording(speed_factor: float, minutes: float, kill_after_s: float) -> dict[str, Any]:
     """Published vs recorded at 10 Hz x speed factor, throughput, and recovery after SIGKILL."""
-    from holefill.testing import free_domain_id, ros_environment
+    from holefill.ros_domain import claim_free_domain
+    from holefill.testing import ros_environment
     from uav_sim_bridge.flight.recorder import recover_recording
     from uav_sim_bridge.flight.replay import recording_topics
 
     rate_hz = 10.0 * speed_factor
     count = round(minutes * 60.0 * 10.0)
     tmp = Path(tempfile.mkdtemp(prefix="holefill-bench-rec-"))
-    env = ros_environment(free_domain_id())
+    env = ros_environment(claim_free_domain().domain_id)
     out: dict[str, Any] = {"rate_hz_wall": rate_hz, "scan_points": 64 * 1024, "sim_minutes": minutes}
 
     bag = tmp / "full"

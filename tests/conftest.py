@@ -12,16 +12,18 @@ import pytest
 os.environ.setdefault("AMENT_PREFIX_PATH", sys.prefix)
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 
-from holefill.testing import RosProbe, free_domain_id
+from holefill.ros_domain import claim_free_domain
+from holefill.testing import RosProbe
 
 #: ``../shared`` beside the project root: real scans, meshes and GTSP-LIB (absent on a user's clone).
 SHARED_DIR = Path(__file__).resolve().parents[1].parent / "shared"
 
 
 @pytest.fixture
-def ros_domain() -> int:
-    """A fresh ROS domain id for this test's node processes and probe."""
-    return free_domain_id()
+def ros_domain() -> Iterator[int]:
+    """A ROS domain id no other holefill process on this host uses, held for the whole test."""
+    with claim_free_domain() as claim:
+        yield claim.domain_id
 
 
 @pytest.fixture

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-__all__ = ["CloudFormatError", "ConfigError", "HolefillError", "HolesFormatError", "MessageError", "OccupancyError"]
+__all__ = ["CloudFormatError", "ConfigError", "DomainInUseError", "HolefillError", "HolesFormatError", "MessageError", "OccupancyError"]
 
 
 class HolefillError(Exception):
@@ -27,3 +27,7 @@ class ConfigError(HolefillError, ValueError):
 
 class OccupancyError(HolefillError):
     """An occupancy grid cannot be built or queried (empty cloud, too many cells, bad shapes)."""
+
+
+class DomainInUseError(HolefillError):
+    """A ROS domain id is invalid or already used by another holefill graph or test on this host."""

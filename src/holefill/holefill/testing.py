@@ -1,13 +1,12 @@
 """ROS test harness: real node processes in an isolated domain, and an in-test probe node.
 
-Each test gets its own ``ROS_DOMAIN_ID`` with ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` so
-parallel test runs never see each other. Node processes start with this interpreter (the
+Each test claims its own ``ROS_DOMAIN_ID`` (:mod:`holefill.ros_domain`) with
+``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` so parallel test runs and demos never see each other. Node processes start with this interpreter (the
 venv's), so the ROS wheels' environment hook is inherited, and are always torn down.
 """
 
 from __future__ import annotations
 
-import itertools
 import os
 import subprocess
 import sys
@@ -21,14 +20,7 @@ from typing import Any
 
 from holefill.processes import parameter_text, ros_environment, stop_process_group
 
-__all__ = ["NodeProcess", "RosProbe", "free_domain_id", "ros_environment"]
-
-_counter = itertools.count()
-
-
-def free_domain_id() -> int:
-    """A domain id in 1..100 unlikely to clash with another test process on this machine."""
-    return 1 + (os.getpid() * 7 + next(_counter)) % 100
+__all__ = ["NodeProcess", "RosProbe", "ros_environment"]
 
 
 def _entry_point_target(name: str) -> tuple[str, str]:

@@ -19,6 +19,7 @@ from typing import Any
 
 from holefill.cloud_io import read_points
 from holefill.progress import Progress
+from holefill.ros_domain import DomainClaim, claim_free_domain
 
 from uav_sim_bridge.evaluation.closed_loop import LoopConfig, LoopResult, run_closed_loop
 from uav_sim_bridge.evaluation.dds_driver import DdsGraphDriver
@@ -38,7 +39,10 @@ SITL_ARGS = ("--param", "COM_OF_LOSS_T=5")
 
 @dataclass(frozen=True)
 class DemoSettings:
-    """One demo run: where, which scene, how many rounds, the SITL speed and the ROS domain."""
+    """One demo run: where, which scene, how many rounds, the SITL speed and the ROS domain.
+
+    ``domain_id`` None takes the first domain from 42 that no other holefill process holds.
+    """
 
     out_dir: Path
     seed: int = 0
@@ -46,7 +50,7 @@ class DemoSettings:
     kind: str | None = None
     scene_dir: Path | None = None
     speed_factor: float = 5.0
-    domain_id: int = 42
+    domain_id: int | None = None
     loop: LoopConfig = field(default_factory=LoopConfig)
 
     def __post_init__(self) -> None:
@@ -118,9 +122,11 @@ def run_demo(settings: DemoSettings, progress: Progress) -> dict[str, Any]:
         evaluation=settings.loop.evaluation,
         reach=replace(settings.loop.reach, max_range_m=graph_settings.lidar_range_m),
     )
-    progress.note(f"starting {len(nodes)} node processes in ROS domain {settings.domain_id}; logs in {out / 'logs'}")
+    claim = claim_free_domain(start=42) if settings.domain_id is None else DomainClaim(settings.domain_id)
+    progress.note(f"starting {len(nodes)} node processes in ROS domain {claim.domain_id}; logs in {out / 'logs'}")
     with (
-        ProcessGraph(nodes, domain_id=settings.domain_id, log_dir=out / "logs", params_file=default_params_file()) as graph,
+        claim,
+        ProcessGraph(nodes, domain_id=claim.domain_id, log_dir=out / "logs", params_file=default_params_file()) as graph,
         DdsGraphDriver(graph, recorder) as driver,
     ):
         with progress.stage("closed loop"):
@@ -158,6 +164,11 @@ def _summary(report: dict[str, Any]) -> list[str]:
     return lines
 
 
+def _env_domain_id() -> int | None:
+    value = os.environ.get("ROS_DOMAIN_ID", "").strip()
+    return int(value) if value.isdigit() else None
+
+
 class DemoCommand:
     """Run the whole chain on the embedded default scene, as separate node processes."""
 
@@ -168,7 +179,8 @@ class DemoCommand:
         parser.add_argument("--kind", help="scene kind (default: the scene's default)")
         parser.add_argument("--scene", type=Path, help="use this `holefill scene` folder instead of building one")
         parser.add_argument("--speed-factor", type=float, default=5.0, help="SITL speed factor")
-        parser.add_argument("--domain-id", type=int, default=int(os.environ.get("ROS_DOMAIN_ID", "42")))
+        parser.add_argument("--domain-id", type=int, default=_env_domain_id(),
+                            help="ROS domain (default: $ROS_DOMAIN_ID, else the first free one from 42)")
         parser.add_argument("--flight-timeout", type=float, default=600.0, help="seconds per flight at most")
         parser.add_argument("--quiet", action="store_true")
 

@@ -1,7 +1,7 @@
 """Start and stop the node graph as separate processes (for machines without ``ros2 launch``).
 
 Every node runs with this interpreter (the venv's) from its console-script entry point, in
-one ``ROS_DOMAIN_ID``, with the shared parameter YAML (``--params-file``) plus per-node
+one ``ROS_DOMAIN_ID`` (claimed for the graph's life, :mod:`holefill.ros_domain`), with the shared parameter YAML (``--params-file``) plus per-node
 overrides, its node name remapped to the YAML key, and its output in ``LOG_DIR/NAME.log``.
 Teardown sends SIGINT, then SIGTERM, then SIGKILL to each node's own process group.
 """
@@ -19,7 +19,9 @@ from pathlib import Path
 from types import TracebackType
 from typing import Any
 
+from holefill.errors import DomainInUseError
 from holefill.processes import parameter_text, ros_environment, stop_process_group
+from holefill.ros_domain import DomainClaim
 
 from uav_sim_bridge.evaluation.errors import GraphError
 
@@ -92,18 +94,25 @@ class ProcessGraph:
         self.log_dir = Path(log_dir)
         self.params_file = params_file
         self._procs: dict[str, subprocess.Popen[bytes]] = {}
+        self._claim = DomainClaim(domain_id)
 
     def __enter__(self) -> ProcessGraph:
+        try:
+            self._claim.acquire()
+        except DomainInUseError as exc:
+            raise GraphError(str(exc)) from None
         try:
             for name in self.nodes:
                 self.start(name)
         except BaseException:
             self.stop_all()
+            self._claim.release()
             raise
         return self
 
     def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None) -> None:
         self.stop_all()
+        self._claim.release()
 
     def log_path(self, name: str) -> Path:
         """Where the node's stdout and stderr go."""
