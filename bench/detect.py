@@ -1,7 +1,8 @@
 """Hole detector benchmark: speed against Open3D and the bare kNN query, accuracy against truth.
 
-Every measurement runs in its own subprocess (fresh peak-memory high-water mark, numba caches
-loaded before the clock starts), on the same cloud, in the same run:
+Every measurement runs in its own subprocess (fresh peak-memory high-water mark, every numba
+kernel loaded by ``hole_detector.pipeline.warm_up`` before the clock starts), on the same cloud,
+in the same run:
 
 * ``knn``: cKDTree build + (k+1)-nearest query of every point (the floor of any kNN method);
 * ``ours``: ``hole_detector.pipeline.detect_holes`` with the default configuration;
@@ -21,7 +22,10 @@ three eligibility rules for the truth holes: ``area``, the scorer's default mini
 reports for the cloud (two spacings). The target, F1 >= 0.85 and above Open3D's, is judged on
 ``resolved``: the issue asks it of the holes above the minimum size the detector resolves.
 
-    python bench/detect.py [--seeds 0 1 2 3 4] [--repeats 3] [--work /tmp/holefill-bench-detect]
+    python bench/detect.py [--seeds 0 1 2 3 4] [--repeats 3] [--work /tmp/holefill-bench-detect] [--merge]
+
+``--merge`` keeps the rows of the clouds not run from the existing results file (a timing run
+on ``--seeds 0`` and room_scan1 then leaves the other seeds' accuracy rows as they were).
 """
 
 from __future__ import annotations
@@ -96,11 +100,10 @@ def worker(method: str, cloud: str, out: str) -> None:
         record["time_s"] = time.perf_counter() - began
     elif method == "ours":
         from hole_detector.holes_json import holes_to_dict
-        from hole_detector.pipeline import detect_holes
+        from hole_detector.pipeline import detect_holes, warm_up
 
-        ring = np.random.default_rng(0).uniform(size=(2000, 3)) * [1, 1, 0]
         warm = time.perf_counter()
-        detect_holes(ring)
+        warm_up()
         record["warmup_s"] = time.perf_counter() - warm
         record["rss_before_mb"] = rss_mb()
         began = time.perf_counter()
@@ -209,6 +212,7 @@ def main() -> int:
     parser.add_argument("--seeds", type=int, nargs="*", default=[0, 1, 2, 3, 4])
     parser.add_argument("--work", default="/tmp/holefill-bench-detect")
     parser.add_argument("--repeats", type=int, default=3, help="interleaved runs on the timing clouds")
+    parser.add_argument("--merge", action="store_true", help="keep the existing file's rows of clouds not run")
     parser.add_argument("--worker", nargs=3, metavar=("METHOD", "CLOUD", "OUT"), help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.worker:
@@ -216,6 +220,7 @@ def main() -> int:
         return 0
     work = Path(args.work)
     work.mkdir(parents=True, exist_ok=True)
+    kept = json.loads(RESULTS.read_text()) if args.merge and RESULTS.exists() else {"timing": [], "accuracy": []}
     timing_rows, accuracy_rows = [], []
     clouds: list[tuple[str, Path, Path | None, int]] = []
     for seed in args.seeds:
@@ -254,7 +259,7 @@ def main() -> int:
                 "open3d": score(folder, runs["open3d"]["loops"], rules),
                 "open3d_boundary_points": runs["open3d"]["boundary_points"],
             })
-        write_results(timing_rows, accuracy_rows, partial=True)
+        write_results(*merged(kept, timing_rows, accuracy_rows), partial=True)
     print(f"\nOpen3D runs on the cloud tilted by {TILT_DEG} deg (it finds no boundary where normals are "
           "exactly (0, 0, +-1)); its boundary points are rotated back before scoring.")
     print(f"\n{'cloud':<16} {'points':>9} {'runs':>4} {'kNN s':>7} {'ours s':>7} {'Open3D s':>9} {'ours/kNN':>8} "
@@ -278,9 +283,20 @@ def main() -> int:
                   f"{o['loops']:>6} {b['loops']:>9} {target:>6}")
     print("area: truth holes of at least 0.01 m2; area_rmin: at least pi r_min^2 (earlier runs' rule); resolved "
           "(the target's rule): that and an inscribed width of at least the detector's min_hole_width_m.")
-    write_results(timing_rows, accuracy_rows, partial=False)
+    write_results(*merged(kept, timing_rows, accuracy_rows), partial=False)
     print(f"\nwritten {RESULTS}")
     return 0
+
+
+def merged(kept: dict, timing_rows: list, accuracy_rows: list) -> tuple[list, list]:
+    """The rows of this run, each in place of the kept row of its cloud, and the kept rows of other clouds."""
+
+    def merge(old: list, new: list) -> list:
+        fresh = {r["cloud"]: r for r in new}
+        rows = [fresh.pop(r["cloud"], r) for r in old]
+        return rows + [r for r in new if r["cloud"] in fresh]
+
+    return merge(kept["timing"], timing_rows), merge(kept["accuracy"], accuracy_rows)
 
 
 def write_results(timing_rows: list, accuracy_rows: list, *, partial: bool) -> None:

@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+import subprocess
+import sys
+from pathlib import Path
+
 import numpy as np
 import pytest
 from hole_detector.config import DetectorConfig
@@ -106,6 +110,41 @@ def test_exact_and_near_copies_of_a_point_become_that_point(make_annulus) -> Non
     loop = result.holes[0].indices
     merged_away = np.concatenate([m + on_rim, np.arange(m + len(points), len(cloud))])
     assert (loop < m).any() and not np.isin(loop, merged_away).any()  # each group keeps its lowest position
+
+
+def test_copies_sharing_x_with_other_points_merge_into_their_lowest_position(make_annulus) -> None:
+    points = make_annulus()
+    shared_x = points[:200].copy()
+    shared_x[:, 1] += 3.0  # same x as points[:200], another point: three equal x with a copy each
+    cloud = np.vstack([points, shared_x, points[:200], shared_x, points[200:400]])
+    result = detect_holes(cloud)
+    assert result.params["distinct_points"] == len(points) + 200
+    combined = result.probabilities.combined
+    n = len(points)
+    assert np.array_equal(combined[n + 200 : n + 400], combined[:200])
+    assert np.array_equal(combined[n + 400 : n + 600], combined[n : n + 200])
+    assert np.array_equal(combined[n + 600 :], combined[200:400])
+    assert not np.isin(result.boundary_indices, np.arange(n + 200, len(cloud))).any()
+
+
+def test_warm_up_leaves_nothing_to_compile_for_a_scan_like_cloud(make_annulus, tmp_path: Path) -> None:
+    points = make_annulus()
+    dense = np.column_stack([np.random.default_rng(2).uniform(0.0, 0.1, (3000, 2)), np.zeros(3000)])
+    cloud = np.vstack([points, dense, points - [0.0, 0.0, 0.004], points[:400]])
+    np.save(tmp := tmp_path / "cloud.npy", cloud)
+    script = (
+        "import sys, numpy as np, numba\n"
+        "from hole_detector.pipeline import detect_holes, warm_up\n"
+        "warm_up()\n"
+        "def sigs():\n"
+        "    return {(m, a): len(v.signatures) for m, mod in list(sys.modules.items()) if m.startswith('hole_detector')\n"
+        "            for a, v in vars(mod).items() if isinstance(v, numba.core.registry.CPUDispatcher)}\n"
+        "before = sigs()\n"
+        f"detect_holes(np.load({str(tmp)!r}))\n"
+        "print(sorted(k for k, v in sigs().items() if v != before.get(k)))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"
 
 
 def test_fewer_points_than_k_lowers_k_with_a_warning() -> None:

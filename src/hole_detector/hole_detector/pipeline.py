@@ -24,7 +24,7 @@ from hole_detector.neighbourhood import build_neighbourhood, knn_query
 from hole_detector.sheet_separation import separate_sheets
 from hole_detector.spanning_graph import minimum_spanning_graph
 
-__all__ = ["Hole", "HoleSet", "StageReporter", "detect_holes"]
+__all__ = ["Hole", "HoleSet", "StageReporter", "detect_holes", "warm_up"]
 
 #: Fewest distinct points the detector works on; below it the result is empty with a warning.
 MIN_POINTS = 4
@@ -214,6 +214,24 @@ def detect_holes(
     )
 
 
+def warm_up() -> None:
+    """Compile, or load from numba's cache, every kernel of the detector before the first real cloud.
+
+    A first call otherwise pays for each kernel it reaches (tens of milliseconds apiece, more than
+    the whole detection of a small scan). The cloud here reaches them all: a jittered plate with a
+    hole, a denser corner (epsilon-ball rows), a parallel sheet under one edge (sheet separation),
+    exact and near copies (the duplicate merge).
+    """
+    rng = np.random.default_rng(0)
+    axis = np.arange(0.0, 1.0, 0.02)
+    xy = np.stack(np.meshgrid(axis, axis, indexing="ij"), axis=-1).reshape(-1, 2)
+    xy = xy + rng.normal(0.0, 0.003, xy.shape)
+    xy = np.vstack([xy[np.linalg.norm(xy - 0.5, axis=1) > 0.2], rng.uniform(0.0, 0.15, (600, 2))])
+    plate = np.column_stack([xy, np.zeros(len(xy))])
+    sheet = plate[plate[:, 0] > 0.85] - [0.0, 0.0, 0.01]
+    detect_holes(np.vstack([plate, sheet, plate[:50], plate[50:60] + 1e-9]))
+
+
 def _as_points(points: np.ndarray) -> np.ndarray:
     arr = np.asarray(points, dtype=np.float64)
     if arr.ndim != 2 or arr.shape[1] != 3:
@@ -227,8 +245,9 @@ def _distinct_points(
     """Merge points closer than the tolerance before any neighbour query, then query the rest once.
 
     Only points whose x lies within the tolerance of another point's x can be duplicates (one
-    sort finds them). Exact copies among those are merged by a lexicographic sort (scans that
-    store every point twice are common); the remaining suspects are grouped by a radius search
+    sort finds them). Exact copies among those share their x and are merged within the runs of
+    equal x of that sort (scans that store every point twice are common); the remaining suspects
+    are grouped by a radius search
     among themselves. Every group keeps its lowest input position. Returns the distinct points,
     their tree and (k+1)-nearest query, the positions kept, and for every input position the
     distinct point it became.
@@ -238,11 +257,11 @@ def _distinct_points(
     if n == 0:
         return xyz, None, None, identity, identity
     target = identity
-    suspects = _x_neighbours(xyz, identity, tolerance_m)
+    suspects, x_ordered = _x_neighbours(xyz, identity, tolerance_m)
     if suspects.size:
         target = identity.copy()
-        target[suspects] = suspects[_first_of_exact_copies(xyz[suspects])]
-        near = _x_neighbours(xyz, suspects[target[suspects] == suspects], tolerance_m)
+        _merge_exact_copies(xyz, x_ordered, target)
+        near, _ = _x_neighbours(xyz, suspects[target[suspects] == suspects], tolerance_m)
         pairs = cKDTree(xyz[near]).query_pairs(tolerance_m, output_type="ndarray")
         if pairs.size:
             m = near.size
@@ -265,11 +284,31 @@ def _distinct_points(
     return distinct, tree, knn, keep, rep_of
 
 
-def _x_neighbours(xyz: np.ndarray, among: np.ndarray, tolerance_m: float) -> np.ndarray:
-    """Positions of ``among`` whose x lies within the tolerance of another one's x, ascending."""
+def _x_neighbours(xyz: np.ndarray, among: np.ndarray, tolerance_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """Positions of ``among`` whose x lies within the tolerance of another one's x: ascending, and
+    in x order (ties ascending)."""
     order = among[np.argsort(xyz[among, 0], kind="stable")]
     close = np.flatnonzero(np.diff(xyz[order, 0]) <= tolerance_m)
-    return np.unique(np.concatenate([order[close], order[close + 1]]))
+    marked = np.zeros(xyz.shape[0], dtype=np.bool_)
+    marked[order[close]] = True
+    marked[order[close + 1]] = True
+    return np.flatnonzero(marked), order[marked[order]]
+
+
+def _merge_exact_copies(xyz: np.ndarray, x_ordered: np.ndarray, target: np.ndarray) -> None:
+    """Point each of ``x_ordered`` (positions sorted by x, ties ascending) at the lowest position
+    holding exactly the same coordinates: a run of two equal x compares y and z, longer runs sort."""
+    xs = xyz[x_ordered, 0]
+    starts = np.flatnonzero(np.concatenate([[True], xs[1:] != xs[:-1]]))
+    lengths = np.diff(np.append(starts, xs.size))
+    pair = starts[lengths == 2]
+    first, second = x_ordered[pair], x_ordered[pair + 1]
+    same = (xyz[first, 1] == xyz[second, 1]) & (xyz[first, 2] == xyz[second, 2])
+    target[second[same]] = first[same]
+    longer = lengths > 2
+    if longer.any():
+        members = np.sort(x_ordered[np.repeat(longer, lengths)])
+        target[members] = members[_first_of_exact_copies(xyz[members])]
 
 
 def _first_of_exact_copies(xyz: np.ndarray) -> np.ndarray:
