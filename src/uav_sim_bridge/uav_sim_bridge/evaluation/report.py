@@ -47,7 +47,10 @@ def _subsample(points: npt.NDArray[np.float64], limit: int, seed: int = 0) -> np
 
 
 def write_png(path: str | Path, layers: SceneLayers, *, cloud_limit: int = 120_000) -> Path:
-    """Top and side views: cloud grey, new scans blue, holes red-to-green by fill, viewpoints, path."""
+    """Top and side views: cloud grey, new scans blue, holes red-to-green by fill, viewpoints, path.
+
+    The views are stacked on one x axis at true scale, each as tall as the scene is deep or high.
+    """
     import matplotlib
 
     matplotlib.use("Agg")
@@ -55,7 +58,12 @@ def write_png(path: str | Path, layers: SceneLayers, *, cloud_limit: int = 120_0
 
     cloud = _subsample(layers.cloud_m, cloud_limit)
     added = _subsample(layers.added_m, cloud_limit // 2, seed=1)
-    fig, axes = plt.subplots(1, 2, figsize=(16, 7.5), gridspec_kw={"width_ratios": [1.4, 1.0]})
+    extent = [p for p in (cloud, added, layers.hole_points_m) if len(p)]
+    both = np.vstack(extent) if extent else np.zeros((1, 3))
+    span = np.maximum(both.max(axis=0) - both.min(axis=0), 1.0)
+    height_in = float(np.clip(10.0 * (span[1] + span[2]) / span[0] + 1.5, 5.0, 16.0))
+    fig, axes = plt.subplots(2, 1, figsize=(12, height_in), sharex=True,
+                             gridspec_kw={"height_ratios": [span[1], span[2]]}, layout="constrained")
     for ax, (a, b, names) in zip(axes, ((0, 1, ("x [m]", "y [m]")), (0, 2, ("x [m]", "z [m]"))), strict=True):
         if len(cloud):
             ax.scatter(cloud[:, a], cloud[:, b], s=0.05, c="0.65", linewidths=0, rasterized=True)
@@ -73,9 +81,9 @@ def write_png(path: str | Path, layers: SceneLayers, *, cloud_limit: int = 120_0
             ax.scatter(layers.viewpoints_m[:, a], layers.viewpoints_m[:, b], marker="^", s=18, c="k", label="viewpoints")
         ax.set_xlabel(names[0])
         ax.set_ylabel(names[1])
-        ax.set_aspect("equal", adjustable="datalim")
+        ax.set_aspect("equal", adjustable="box")
     if len(layers.hole_points_m):
-        fig.colorbar(sc, ax=axes, shrink=0.7, label="hole fill (0 = open, 1 = filled)")
+        fig.colorbar(sc, ax=axes, shrink=0.8, label="hole fill (0 = open, 1 = filled)")
     handles, labels = axes[0].get_legend_handles_labels()
     if handles:
         axes[0].legend(handles, labels, loc="upper right", fontsize=8, markerscale=1.5)
