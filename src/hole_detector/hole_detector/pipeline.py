@@ -247,8 +247,7 @@ def _distinct_points(
     Only points whose x lies within the tolerance of another point's x can be duplicates (one
     sort finds them). Exact copies among those share their x and are merged within the runs of
     equal x of that sort (scans that store every point twice are common); the remaining suspects
-    are grouped by a radius search
-    among themselves. Every group keeps its lowest input position. Returns the distinct points,
+    are grouped by a radius search among themselves. Every group keeps its lowest input position. Returns the distinct points,
     their tree and (k+1)-nearest query, the positions kept, and for every input position the
     distinct point it became.
     """

@@ -80,6 +80,12 @@ _GOLDEN = -7046029254386353131
 
 
 @numba.njit(cache=True, nogil=True)
+def _slot(key: int, shift: int, mask: int) -> int:  # pragma: no cover - compiled
+    """Home slot of a voxel key in a table of ``mask + 1`` = 2^(64 - shift) slots."""
+    return ((key * _GOLDEN) >> shift) & mask
+
+
+@numba.njit(cache=True, nogil=True)
 def _first_in_voxel(
     points: npt.NDArray[np.float64], origin: npt.NDArray[np.float64], inv_voxel: float,
     table: npt.NDArray[np.int64], fresh: npt.NDArray[np.bool_],
@@ -92,7 +98,7 @@ def _first_in_voxel(
     shift = 64 - int(np.log2(table.size))
     inserted = 0
     outside = 0
-    limit = 2 * 1048576
+    limit = 2 * _HALF_VOXELS
     for i in range(points.shape[0]):
         cx = int(np.floor((points[i, 0] - origin[0]) * inv_voxel))
         cy = int(np.floor((points[i, 1] - origin[1]) * inv_voxel))
@@ -101,7 +107,7 @@ def _first_in_voxel(
             outside += 1
             continue
         key = (cx << 42) | (cy << 21) | cz
-        slot = ((key * _GOLDEN) >> shift) & mask
+        slot = _slot(key, shift, mask)
         while True:
             held = table[slot]
             if held == -1:
@@ -151,9 +157,9 @@ class _VoxelSet:
 @numba.njit(cache=True, nogil=True)
 def _reinsert(keys: npt.NDArray[np.int64], table: npt.NDArray[np.int64]) -> None:  # pragma: no cover - compiled
     mask = table.size - 1
-    shift = np.uint64(64 - int(np.log2(table.size)))
+    shift = 64 - int(np.log2(table.size))
     for key in keys:
-        slot = ((key * _GOLDEN) >> shift) & mask
+        slot = _slot(key, shift, mask)
         while table[slot] != -1:
             slot = (slot + 1) & mask
         table[slot] = key
