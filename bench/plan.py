@@ -23,6 +23,7 @@ occupancy map, ``plan_warm`` reuses it (the node's re-plan).
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import subprocess
@@ -32,6 +33,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from hole_detector.config import DetectorConfig
 from holefill.cloud_io import read_points
 from scan_area_planner.areas_json import read_holes
 from scan_area_planner.config import PlannerConfig, SensorModel
@@ -54,16 +56,28 @@ def _run(cmd: list[str]) -> float:
 
 
 def prepare(seed: int, kind: str, work: Path) -> dict[str, float]:
-    """Scene and detected holes of one seed, made once and cached."""
+    """Scene and detected holes of one seed, made once and cached (detected again when stale)."""
     folder = work / f"{kind}_{seed}"
     timings = {}
     if not (folder / "scene.json").exists():
         timings["scene_s"] = _run(["holefill", "scene", "--seed", str(seed), "--kind", kind,
                                    "--out", str(folder), "--quiet"])
-    if not (folder / "holes.json").exists():
+    if not _holes_current(folder / "holes.json"):
         timings["detect_s"] = _run(["holefill", "detect", str(folder / "cloud.ply"),
                                     "-o", str(folder / "holes.json"), "--quiet"])
     return timings
+
+
+def _holes_current(path: Path) -> bool:
+    """Whether a cached holes.json was detected with today's default detector configuration
+    (fields left None by default must have been derived from the cloud)."""
+    if not path.exists():
+        return False
+    chosen = json.loads(path.read_text(encoding="utf-8")).get("params", {})
+    return all(
+        chosen.get(f"{name.removesuffix('_m')}_derived") is True if value is None else chosen.get(name) == value
+        for name, value in dataclasses.asdict(DetectorConfig()).items()
+    )
 
 
 def truth_check(plan: ScanPlan, raycaster: MeshRaycaster, clearance_m: float) -> dict[str, Any]:
