@@ -97,7 +97,7 @@ def run_viewpoints(args: argparse.Namespace) -> int:
             earlier[ref["instance"]] = list(ref["long_run_costs"])
         for run in doc["runs"]:
             earlier.setdefault(run["instance"], []).append(run["cost"])
-    print(f"viewpoint instances: {args.limit:g} s runs vs best of {args.long_runs} runs of "
+    print(f"viewpoint instances: {args.limit:g} s runs on {args.workers} worker(s) vs best of {args.long_runs} runs of "
           f"{args.long_limit:g} s" + (f" and the runs of {args.reference_from}" if earlier else "")
           + f"; load average {os.getloadavg()}")
     print(f"{'instance':12s} {'reference':>10s} {'seed':>4s} {'cost':>10s} {'gap%':>7s} "
@@ -120,7 +120,8 @@ def run_viewpoints(args: argparse.Namespace) -> int:
                            "load_avg": os.getloadavg()})
         for seed in range(args.seeds):
             cpu0 = time.process_time()
-            res = solve(instance, SolverConfig(time_limit_s=args.limit, seed=seed))
+            res = solve(instance, SolverConfig(time_limit_s=args.limit, seed=seed,
+                                                 workers=args.workers))
             cpu_s = time.process_time() - cpu0
             gap = 100.0 * (res.cost / ref - 1.0)
             to_ref = time_to_reach(res.trace, ref)
@@ -128,12 +129,13 @@ def run_viewpoints(args: argparse.Namespace) -> int:
                          "reference": ref, "cost": res.cost, "gap_pct": gap,
                          "time_to_best_s": res.time_to_best_s, "time_to_reference_s": to_ref,
                          "seconds": res.seconds, "cpu_s": cpu_s,
-                         "generations": res.generations, "load_avg": os.getloadavg()})
+                         "generations": res.generations, "workers": args.workers,
+                         "load_avg": os.getloadavg()})
             print(f"{instance.name:12s} {ref:10.3f} {seed:4d} {res.cost:10.3f} {gap:7.3f} "
                   f"{res.time_to_best_s:6.2f} "
                   f"{'-' if to_ref is None else f'{to_ref:.2f}':>8s} {cpu_s:6.2f}", flush=True)
             write_partial(args.name, args, rows, references)
-    summary = {"limit_s": args.limit, "long_runs": args.long_runs,
+    summary = {"limit_s": args.limit, "workers": args.workers, "long_runs": args.long_runs,
                "long_limit_s": args.long_limit, "reference_from": args.reference_from and Path(args.reference_from).name,
                "mean_gap_pct": statistics.fmean(r["gap_pct"] for r in rows),
                "runs_at_reference": sum(1 for r in rows if r["gap_pct"] <= 1e-9),
@@ -176,6 +178,8 @@ def main() -> int:
                         help="run synthetic viewpoint-sized instances instead of GTSP-LIB")
     parser.add_argument("--viewpoint-sizes", default="30x20,60x50,100x60,150x100",
                         help="MxS list: M clusters of S viewpoints")
+    parser.add_argument("--workers", type=int, default=1,
+                        help="solver threads of the short --viewpoints runs (default 1)")
     parser.add_argument("--long-runs", type=int, default=10, help="reference runs (default 10)")
     parser.add_argument("--long-limit", type=float, default=20.0,
                         help="seconds per reference run (default 20)")

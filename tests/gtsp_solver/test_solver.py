@@ -128,7 +128,8 @@ def test_reaches_best_known_on_gtsplib_40d198(gtsplib: Path) -> None:
 @pytest.mark.parametrize("field", [{"time_limit_s": 0.0}, {"population_size": 1},
                                    {"mutation": "flip"}, {"ruin_fraction": 0.0},
                                    {"co_window": -1}, {"ruin_near": -1},
-                                   {"anneal_fraction": 1.0}, {"anneal_temperature": 0.0}])
+                                   {"anneal_fraction": 1.0}, {"anneal_temperature": 0.0},
+                                   {"workers": 0}])
 def test_config_rejects_bad_values(field: dict[str, object]) -> None:
     with pytest.raises(ValueError, match=next(iter(field))):
         SolverConfig(**field)  # type: ignore[arg-type]
@@ -172,7 +173,7 @@ def test_annealed_phase_alone_leaves_a_local_optimum_for_the_optimum(seed: int) 
     t = run.improve(run.seed_tour())
     assert run.cost(t) > optimum + 1e-9
     trace: list[tuple[float, float]] = []
-    best_t, best_c, _ = _anneal(run, t, run.cost(t), time.perf_counter(), 60, -math.inf,
+    best_t, best_c, _ = _anneal(run, t, time.perf_counter(), 60, -math.inf,
                                 trace)
     instance.check_tour(best_t.tolist())
     assert best_c == pytest.approx(run.cost(best_t))
@@ -188,6 +189,21 @@ def test_annealed_phase_is_deterministic_for_a_seed() -> None:
     instance.check_tour(a.tour.nodes)
     assert a.tour == b.tour
     assert [c for _, c in a.trace] == [c for _, c in b.trace]
+
+
+@pytest.mark.parametrize("instance", [_large_cluster_instance(9, m=8),
+                                      random_instance(7, 8, 4, symmetric=False)],
+                         ids=["large-clusters", "small-clusters"])
+def test_two_workers_are_deterministic_for_a_seed_and_reach_the_optimum(
+        instance: GtspInstance) -> None:
+    cfg = SolverConfig(max_generations=20, population_size=10, seed=5, workers=2)
+    a = solve(instance, cfg)
+    b = solve(instance, cfg)
+    instance.check_tour(a.tour.nodes)
+    assert a.tour == b.tour
+    assert a.cost == b.cost == pytest.approx(_optimum_over_orders(instance))
+    costs = [c for _, c in a.trace]
+    assert costs == sorted(costs, reverse=True) and len(set(costs)) == len(costs)
 
 
 def _optimum_over_orders(instance: GtspInstance) -> float:
@@ -283,7 +299,7 @@ def test_restarted_trajectories_are_deterministic_and_their_best_is_kept() -> No
         run = _Memetic(_prepare(instance), SolverConfig(seed=4, anneal_patience=3))
         run.focused = True
         t = run.improve(run.seed_tour())
-        best_t, best_c, ended = _anneal(run, t, run.cost(t), time.perf_counter(), 40,
+        best_t, best_c, ended = _anneal(run, t, time.perf_counter(), 40,
                                         -math.inf, [])
         ends.append((best_t.tolist(), [c for _, c in ended]))
         instance.check_tour(best_t.tolist())

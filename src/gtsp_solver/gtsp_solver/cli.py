@@ -31,7 +31,8 @@ def parse_point(text: str) -> tuple[float, float, float]:
 
 def _config(args: argparse.Namespace) -> SolverConfig:
     try:
-        return SolverConfig(time_limit_s=args.time_limit, seed=args.seed)
+        return SolverConfig(time_limit_s=args.time_limit, seed=args.seed,
+                            workers=args.workers)
     except ValueError as exc:
         raise GtspError(str(exc)) from exc
 
@@ -41,6 +42,8 @@ def _add_solver_arguments(parser: argparse.ArgumentParser, default_limit_s: floa
                         help=f"solver time limit in seconds (default {default_limit_s:g})")
     parser.add_argument("--seed", type=int, default=0, metavar="N",
                         help="random seed (default 0)")
+    parser.add_argument("--workers", type=int, default=1, metavar="N",
+                        help="solver threads, one per core to give it (default 1)")
 
 
 class SolveCommand:

@@ -11,7 +11,7 @@ from gtsp_solver.local_search import cheapest_insertion
 __all__ = ["insertion_tour"]
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def insertion_tour(D, X, XM, zin, members, offsets, cluster_of, seq):  # type: ignore[no-untyped-def]
     """Tour built from the first node of cluster seq[0] by inserting the clusters seq[1:] in
     that order, each with the node and at the edge of least detour (O(m^2 s) for m clusters of

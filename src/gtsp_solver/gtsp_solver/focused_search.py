@@ -31,20 +31,20 @@ from gtsp_solver.local_search import (
 __all__ = ["changed_clusters", "focused_local_search"]
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _refresh(D, X, zin, t, cluster_of, pos, fwd, bwd):  # type: ignore[no-untyped-def]
     """Recompute positions and prefix costs after a move."""
     _positions(t, cluster_of, pos)
     _prefix(D, X, zin, t, fwd, bwd)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _mark(t, cluster_of, dirty, k):  # type: ignore[no-untyped-def]
     """Mark the cluster at position k (cyclic) for another look."""
     dirty[cluster_of[t[k % t.size]]] = True
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _two_opt_candidates(t, p, cluster_of, nbr, pos, min_len, ends):  # type: ignore[no-untyped-def]
     """The 2-opt moves reversing t[i+1..j], j - i >= min_len, that put the cluster at position
     p next to a neighbour cluster: written to ``ends`` (2 x 2 neighbours) as (i, j) in the
@@ -69,7 +69,7 @@ def _two_opt_candidates(t, p, cluster_of, nbr, pos, min_len, ends):  # type: ign
     return n
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _try_two_opt(D, X, zin, t, p, cluster_of, nbr, pos, fwd, bwd, eps, dirty, ends):  # type: ignore[no-untyped-def]
     """First improving 2-opt move with a new edge at the node of position p; applied."""
     for h in range(_two_opt_candidates(t, p, cluster_of, nbr, pos, 2, ends)):
@@ -84,7 +84,7 @@ def _try_two_opt(D, X, zin, t, p, cluster_of, nbr, pos, fwd, bwd, eps, dirty, en
     return False
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _try_two_opt_repick(D, X, XM, zin, t, p, members, offsets, cluster_of, nbr, pos, fwd, bwd,  # type: ignore[no-untyped-def]
                         eps, dirty, ends, work, edges):
     """Best 2-opt move with a new edge at the cluster of position p whose reversed segment
@@ -116,7 +116,7 @@ def _try_two_opt_repick(D, X, XM, zin, t, p, members, offsets, cluster_of, nbr, 
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _try_insertion(D, X, XM, zin, t, c, members, offsets, cluster_of, nbr, pos, fwd, bwd, eps,  # type: ignore[no-untyped-def]
                    dirty, buf, work, edges):
     """Best move of cluster c (with its best node) next to a neighbour cluster, or its best
@@ -141,7 +141,7 @@ def _try_insertion(D, X, XM, zin, t, c, members, offsets, cluster_of, nbr, pos, 
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _try_or_opt(D, X, zin, t, i, length, cluster_of, nbr, pos, fwd, bwd, eps, dirty, buf):  # type: ignore[no-untyped-def]
     """Best move of the segment t[i..i+length-1] next to a neighbour cluster of either end,
     forward or reversed; applied if it gains."""
@@ -161,7 +161,7 @@ def _try_or_opt(D, X, zin, t, i, length, cluster_of, nbr, pos, fwd, bwd, eps, di
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _workspace(t, cluster_of):  # type: ignore[no-untyped-def]
     m = t.size
     n_clusters = cluster_of.max() + 1
@@ -169,7 +169,7 @@ def _workspace(t, cluster_of):  # type: ignore[no-untyped-def]
             np.empty(m, dtype=t.dtype))
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _window_pass(D, X, XM, zin, t, members, offsets, cluster_of, pos, eps, touched, radius,  # type: ignore[no-untyped-def]
                  dirty, work, par, path):
     """CO restricted to the windows within ``radius`` positions of a touched cluster (one
@@ -211,7 +211,7 @@ def _window_pass(D, X, XM, zin, t, members, offsets, cluster_of, pos, eps, touch
     return gained
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def focused_local_search(D, X, XM, zin, t, members, offsets, cluster_of, nbr, eps, max_or_len,  # type: ignore[no-untyped-def]
                          dirty, radius, repick):
     """Apply the neighbourhoods around clusters marked in ``dirty`` (don't-look bits, updated
@@ -287,7 +287,7 @@ def focused_local_search(D, X, XM, zin, t, members, offsets, cluster_of, nbr, ep
         _refresh(D, X, zin, t, cluster_of, pos, fwd, bwd)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def changed_clusters(child, parent, cluster_of, n_clusters):  # type: ignore[no-untyped-def]
     """Clusters of ``child`` whose node or tour neighbours differ from ``parent``."""
     m = child.size

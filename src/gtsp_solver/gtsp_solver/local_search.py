@@ -33,7 +33,7 @@ __all__ = [
 ]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def edge_cost(D, X, zin, i, j):  # type: ignore[no-untyped-def]
     """Cost of the edge from node i to node j."""
     if D.shape[0] > 0:
@@ -50,7 +50,7 @@ def edge_cost(D, X, zin, i, j):  # type: ignore[no-untyped-def]
     return np.sqrt(s)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def _euclid_to_cluster(X, XM, u, lo, size, out):  # type: ignore[no-untyped-def]
     """out[k] = distance from node u to member lo + k (coordinates of the members in XM)."""
     for k in range(size):
@@ -64,7 +64,7 @@ def _euclid_to_cluster(X, XM, u, lo, size, out):  # type: ignore[no-untyped-def]
         out[k] = np.sqrt(out[k])
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def costs_from(D, X, XM, zin, u, members, lo, hi, out):  # type: ignore[no-untyped-def]
     """out[k] = cost of the edge from node u to node members[lo + k], for lo + k < hi."""
     size = hi - lo
@@ -80,7 +80,7 @@ def costs_from(D, X, XM, zin, u, members, lo, hi, out):  # type: ignore[no-untyp
         _euclid_to_cluster(X, XM, u, lo, size, out)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def costs_to(D, X, XM, zin, u, members, lo, hi, out):  # type: ignore[no-untyped-def]
     """out[k] = cost of the edge from node members[lo + k] to node u, for lo + k < hi."""
     size = hi - lo
@@ -96,7 +96,7 @@ def costs_to(D, X, XM, zin, u, members, lo, hi, out):  # type: ignore[no-untyped
         _euclid_to_cluster(X, XM, u, lo, size, out)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def sequence_cost(D, X, zin, t):  # type: ignore[no-untyped-def]
     """Length of the closed tour through ``t``."""
     m = t.size
@@ -106,7 +106,7 @@ def sequence_cost(D, X, zin, t):  # type: ignore[no-untyped-def]
     return total
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _prefix(D, X, zin, t, fwd, bwd):  # type: ignore[no-untyped-def]
     """fwd[k] = cost of t[0] -> ... -> t[k]; bwd[k] = cost of the reverse walk t[k] -> ... -> t[0]."""
     fwd[0] = 0.0
@@ -116,7 +116,7 @@ def _prefix(D, X, zin, t, fwd, bwd):  # type: ignore[no-untyped-def]
         bwd[k] = bwd[k - 1] + edge_cost(D, X, zin, t[k], t[k - 1])
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def cluster_distances(D, X, zin, members, offsets):  # type: ignore[no-untyped-def]
     """m x m cheapest edge either way between every two clusters (inf on the diagonal)."""
     m = offsets.size - 1
@@ -146,13 +146,13 @@ def cluster_distances(D, X, zin, members, offsets):  # type: ignore[no-untyped-d
     return dist
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _positions(t, cluster_of, pos):  # type: ignore[no-untyped-def]
     for k in range(t.size):
         pos[cluster_of[t[k]]] = k
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _two_opt_delta(D, X, zin, t, fwd, bwd, i, j):  # type: ignore[no-untyped-def]
     """Gain of reversing t[i+1..j] (0 <= i, i + 2 <= j < m)."""
     m = t.size
@@ -165,7 +165,7 @@ def _two_opt_delta(D, X, zin, t, fwd, bwd, i, j):  # type: ignore[no-untyped-def
             + (bwd[j] - bwd[i + 1]) - (fwd[j] - fwd[i + 1]))
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def two_opt_repick_delta(D, X, XM, zin, t, fwd, bwd, i, j, members, offsets, cluster_of, work,  # type: ignore[no-untyped-def]
                          edges):
     """Gain of reversing t[i+1..j] (0 <= i, i + 3 <= j < m) with a new node for each end of
@@ -202,7 +202,7 @@ def two_opt_repick_delta(D, X, XM, zin, t, fwd, bwd, i, j, members, offsets, clu
     return new - old, u, v
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def two_opt_pass(D, X, zin, t, cluster_of, nbr, eps):  # type: ignore[no-untyped-def]
     """2-opt (segment reversal) over neighbour-list candidate edges, first improvement, until
     no move gains; returns whether any did."""
@@ -248,7 +248,7 @@ def two_opt_pass(D, X, zin, t, cluster_of, nbr, eps):  # type: ignore[no-untyped
     return improved
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def cheapest_by_coords(X, XM, zin, a, b, members, lo, hi, fa, tb, best):  # type: ignore[no-untyped-def]
     """First node of members[lo:hi] whose detour a -> v -> b minus the Euclidean edge a -> b is
     below ``best``: ``(detour, v)``, or ``(best, -1)``; ``fa`` and ``tb`` hold the cluster."""
@@ -288,7 +288,7 @@ def cheapest_by_coords(X, XM, zin, a, b, members, lo, hi, fa, tb, best):  # type
     return best, best_v
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def cheapest_insertion(D, X, XM, zin, edges, ne, members, lo, hi, fa, tb, best):  # type: ignore[no-untyped-def]
     """First (edge h, node v of members[lo:hi]) whose detour edges[0, h] -> v -> edges[1, h]
     minus that edge is below ``best``, edges in order: ``(detour, h, v)`` or ``(best, -1, -1)``.
@@ -315,7 +315,7 @@ def cheapest_insertion(D, X, XM, zin, edges, ne, members, lo, hi, fa, tb, best):
     return best, best_h, best_v
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def best_insertion_move(D, X, XM, zin, t, c, i, members, offsets, nbr, pos, eps, work, edges):  # type: ignore[no-untyped-def]
     """Best gaining GK insertion of cluster c (at t[i]) with its best node: ``(j, v)`` to put
     node v after t[j], ``(-2, v)`` to re-pick v in place, or ``(-1, -1)``; ``work`` is
@@ -347,7 +347,7 @@ def best_insertion_move(D, X, XM, zin, t, c, i, members, offsets, nbr, pos, eps,
     return edges[2, h], v
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def move_node(t, i, j, v, buf):  # type: ignore[no-untyped-def]
     """Remove t[i] and put node v after t[j], in place; ``buf`` holds m."""
     m = t.size
@@ -363,7 +363,7 @@ def move_node(t, i, j, v, buf):  # type: ignore[no-untyped-def]
     t[:] = buf
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def insertion_pass(D, X, XM, zin, t, members, offsets, cluster_of, nbr, eps):  # type: ignore[no-untyped-def]
     """Move each cluster, with its best node, next to a neighbour cluster or re-pick its node
     in place (GK "insertion"); in place, returns whether any move gained."""
@@ -391,7 +391,7 @@ def insertion_pass(D, X, XM, zin, t, members, offsets, cluster_of, nbr, eps):  #
     return improved
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def best_or_opt_move(D, X, zin, t, i, length, cluster_of, nbr, pos, eps):  # type: ignore[no-untyped-def]
     """Best gaining re-insertion of segment t[i..i+length-1] next to a neighbour cluster of
     either end, forward or reversed: ``(j, reversed)`` to go after t[j], or ``(-1, False)``."""
@@ -436,7 +436,7 @@ def best_or_opt_move(D, X, zin, t, i, length, cluster_of, nbr, pos, eps):  # typ
     return best_j, best_rev
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def move_segment(t, i, length, j, reverse, buf):  # type: ignore[no-untyped-def]
     """Move segment t[i..i+length-1] (reversed if asked) to follow t[j], in place; ``buf`` holds m."""
     m = t.size
@@ -453,7 +453,7 @@ def move_segment(t, i, length, j, reverse, buf):  # type: ignore[no-untyped-def]
                 w += 1
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def or_opt_pass(D, X, zin, t, cluster_of, nbr, eps, max_len):  # type: ignore[no-untyped-def]
     """Move segments of 2..max_len clusters next to a neighbour cluster of either end, forward
     or reversed; in place, returns whether any move gained."""
@@ -475,7 +475,7 @@ def or_opt_pass(D, X, zin, t, cluster_of, nbr, eps, max_len):  # type: ignore[no
     return improved
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _relax_euclid(XM, plo, phi, lo, hi, prev, cur, row):  # type: ignore[no-untyped-def]
     """One layer of :func:`best_path` between two clusters of real nodes with Euclidean cost:
     cur[v] = min over u of prev[u] + |u v|, row[v] = the first u attaining it (one fused,
@@ -509,7 +509,7 @@ def _relax_euclid(XM, plo, phi, lo, hi, prev, cur, row):  # type: ignore[no-unty
                 row[vi] = ui if better else row[vi]
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def best_path(D, X, XM, zin, t, a, w, left, right, members, offsets, cluster_of, work, par, out):  # type: ignore[no-untyped-def]
     """Cheapest walk left -> a node of the cluster of each of t[a..a+w-1] (cyclic, that order)
     -> right: a shortest path through the layered graph (GK eq. 3), O(w s^2) for clusters of s
@@ -579,7 +579,7 @@ def best_path(D, X, XM, zin, t, a, w, left, right, members, offsets, cluster_of,
     return total
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def cluster_optimize(D, X, XM, zin, t, members, offsets, cluster_of):  # type: ignore[no-untyped-def]
     """Best node of every cluster for the cluster order of ``t`` (GK eq. 3); returns the new
     tour, begun at the smallest cluster.
@@ -619,7 +619,7 @@ def cluster_optimize(D, X, XM, zin, t, members, offsets, cluster_of):  # type: i
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def window_optimize(D, X, XM, zin, t, a, w, members, offsets, cluster_of, eps, work, par, path):  # type: ignore[no-untyped-def]
     """Re-pick the nodes of t[a..a+w-1] (cyclic, w <= m - 1) for the cheapest walk between
     their fixed tour neighbours (CO restricted to a window); in place, returns whether it
@@ -643,7 +643,7 @@ def window_optimize(D, X, XM, zin, t, a, w, members, offsets, cluster_of, eps, w
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def local_search(D, X, XM, zin, t, members, offsets, cluster_of, nbr, eps, max_or_len):  # type: ignore[no-untyped-def]
     """Apply the neighbourhoods until none improves, CO last; returns the local optimum."""
     t = t.copy()
@@ -663,7 +663,7 @@ def local_search(D, X, XM, zin, t, members, offsets, cluster_of, nbr, eps, max_o
         return t
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def ruin_recreate(D, X, XM, zin, t, members, offsets, cluster_of, order, seed_cluster, k, picks,  # type: ignore[no-untyped-def]
                   near):
     """Remove ``seed_cluster`` and its k - 1 nearest clusters (``order[c]``: clusters by distance

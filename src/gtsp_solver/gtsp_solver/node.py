@@ -35,11 +35,13 @@ _FIELDS = ("cluster_id", "yaw", "target_x", "target_y", "target_z")
 
 @dataclass(frozen=True)
 class GtspNodeConfig:
-    """Node parameters: take-off point ``start`` (x, y, z m, map ENU; empty = none)."""
+    """Node parameters: take-off point ``start`` (x, y, z m, map ENU; empty = none) and the
+    solver's time limit, seed and threads (``workers``)."""
 
     start: tuple[float, ...] = ()
     time_limit_s: float = 2.0
     seed: int = 0
+    workers: int = 1
     closed: bool = True
     frame_id: str = "map"
 
@@ -48,6 +50,8 @@ class GtspNodeConfig:
             raise ValueError(f"start must be empty or x, y, z, got {self.start}")
         if not self.time_limit_s > 0:
             raise ValueError(f"time_limit_s must be positive, got {self.time_limit_s}")
+        if self.workers < 1:
+            raise ValueError(f"workers must be >= 1, got {self.workers}")
 
 
 def clusters_to_viewpoints(msg: PointCloud2) -> ViewpointSet:
@@ -141,8 +145,8 @@ class GtspSolverNode(Node):
             return
         cfg = self.config
         start = tuple(cfg.start) if cfg.start else None
-        tour = plan_tour(views, SolverConfig(time_limit_s=cfg.time_limit_s, seed=cfg.seed),
-                         start_m=start, cost_matrix=matrix, closed=cfg.closed)  # type: ignore[arg-type]
+        solver = SolverConfig(time_limit_s=cfg.time_limit_s, seed=cfg.seed, workers=cfg.workers)
+        tour = plan_tour(views, solver, start_m=start, cost_matrix=matrix, closed=cfg.closed)  # type: ignore[arg-type]
         self.publisher.publish(tour_to_path(tour, frame_id=cfg.frame_id, stamp=stamp))
         self.get_logger().info(f"tour of {len(tour.waypoints)} waypoints, cost {tour.cost:.3f} "
                                f"({'matrix' if matrix is not None else 'Euclidean'} costs)")

@@ -7,7 +7,10 @@ it stalls. Anytime with a time limit; deterministic for a seed and a generation 
 from __future__ import annotations
 
 import math
+import threading
 import time
+from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -45,7 +48,9 @@ class SolverConfig:
     mean edges, see ``_anneal``), each ended after ``anneal_patience`` children without gain
     on its own best (0: one trajectory), before the population takes over from their bests;
     with ``two_opt_repick`` the local search also tries 2-opt moves that re-pick the nodes at
-    both ends of the reversed segment.
+    both ends of the reversed segment. ``workers`` threads run trajectories and make
+    children side by side (the kernels release the GIL); each has its own random stream, so a
+    generation budget stays deterministic, and ``workers=1`` is the sequential search.
     """
 
     time_limit_s: float = 10.0
@@ -66,6 +71,7 @@ class SolverConfig:
     anneal_temperature: float = 0.01
     anneal_patience: int = 30
     two_opt_repick: bool = True
+    workers: int = 1
     max_generations: int | None = None
     target_cost: float | None = None
 
@@ -102,6 +108,8 @@ class SolverConfig:
                              f"{self.anneal_temperature}")
         if self.anneal_patience < 0:
             raise ValueError(f"anneal_patience must be >= 0, got {self.anneal_patience}")
+        if self.workers < 1:
+            raise ValueError(f"workers must be >= 1, got {self.workers}")
         if self.max_generations is not None and self.max_generations < 0:
             raise ValueError(f"max_generations must be >= 0, got {self.max_generations}")
 
@@ -257,6 +265,13 @@ class _Memetic:
         k = min(config.neighbors, self.m - 1)
         self.nbr = np.ascontiguousarray(self.order[:, 1:k + 1])
 
+    def spawn(self, worker: int) -> _Memetic:
+        """The same run with the random stream of ``worker`` (worker 0 keeps the seed's)."""
+        other = object.__new__(_Memetic)
+        other.__dict__.update(self.__dict__)
+        other.rng = np.random.default_rng((self.config.seed, worker)) if worker else self.rng
+        return other
+
     def cost(self, t: np.ndarray) -> float:
         mo = self.model
         return float(sequence_cost(mo.D, mo.X, mo.zin, t))
@@ -343,8 +358,34 @@ class _Memetic:
         cand = self.rng.integers(0, costs.size, size=self.config.tournament_size)
         return int(cand[np.argmin(costs[cand])])
 
+    def child(self, pop: list[np.ndarray], costs: np.ndarray) -> tuple[np.ndarray, float]:
+        """A crossover child of two tournament winners or a mutant of one, polished."""
+        if self.rng.random() < self.config.crossover_fraction:
+            a = self.select(costs)
+            b = self.select(costs)
+            child = self.improve(self.crossover(pop[a], pop[b]), pop[a], pop[b])
+        else:
+            parent = pop[self.select(costs)]
+            child = self.ruin(parent) if self.config.mutation == "ruin" else self.mutate(parent)
+            child = self.improve(child, parent)
+        return child, self.cost(child)
 
-def _anneal(run: _Memetic, t: np.ndarray, c: float, t0: float, budget: int | None,
+
+class _Workers:
+    """The runs of every worker thread; ``each`` calls a function of the run in all of them
+    and returns the results in worker order (directly when there is one worker)."""
+
+    def __init__(self, run: _Memetic, pool: ThreadPoolExecutor | None = None) -> None:
+        self.runs = [run.spawn(w) for w in range(run.config.workers)] if pool else [run]
+        self.pool = pool
+
+    def each(self, fn: Callable[..., object], *args: object) -> list:
+        if self.pool is None:
+            return [fn(self.runs[0], *args)]
+        return list(self.pool.map(lambda r: fn(r, *args), self.runs))
+
+
+def _anneal(run: _Memetic, t: np.ndarray | None, t0: float, budget: int | None,
             target: float, trace: list[tuple[float, float]]
             ) -> tuple[np.ndarray, float, list[tuple[np.ndarray, float]]]:
     """Single-trajectory phase (GLNS-like, Smith and Imeson 2017): a ruin-and-recreate child of
@@ -358,7 +399,11 @@ def _anneal(run: _Memetic, t: np.ndarray, c: float, t0: float, budget: int | Non
     the best known tour): it ends, and the next one starts from a new insertion tour, or, once
     two have ended, from a crossover of the best trajectory's tour with another's. Returns
     the best tour and cost and each trajectory's best tour and cost (the population seeds);
-    appends the improvements to ``trace``."""
+    appends the improvements to ``trace``. Without ``t`` it starts from a new insertion tour.
+    """
+    if t is None:
+        t = run.improve(run.seed_tour())
+    c = run.cost(t)
     cfg = run.config
     eps = run.model.eps
     span = cfg.anneal_fraction * cfg.time_limit_s
@@ -402,7 +447,21 @@ def _anneal(run: _Memetic, t: np.ndarray, c: float, t0: float, budget: int | Non
                 idle = 0
         if c < best_c - eps:
             best_t, best_c = t, c
-            trace.append((time.perf_counter() - t0, best_c))
+            with _TRACE_LOCK:
+                trace.append((time.perf_counter() - t0, best_c))
+
+
+#: Guards the shared trace when several workers anneal at once.
+_TRACE_LOCK = threading.Lock()
+
+
+def _monotone(trace: list[tuple[float, float]]) -> list[tuple[float, float]]:
+    """The improvements of the overall best in time order (workers append their own)."""
+    out: list[tuple[float, float]] = []
+    for when, cost in sorted(trace):
+        if not out or cost < out[-1][1]:
+            out.append((when, cost))
+    return out
 
 
 def _finish(instance: GtspInstance, model: _Model, t: np.ndarray) -> Tour:
@@ -423,18 +482,29 @@ def solve(instance: GtspInstance, config: SolverConfig | None = None) -> SolveRe
     t0 = time.perf_counter()
     model = _prepare(instance)
     run = _Memetic(model, cfg)
-    m = run.m
-    if m == 1:
+    if run.m == 1:
         tour = _finish(instance, model, model.members[:1].copy())
         return SolveResult(tour=tour, cost=tour.cost, seconds=time.perf_counter() - t0,
                            time_to_best_s=0.0, generations=0, restarts=0,
                            trace=((0.0, tour.cost),))
+    if cfg.workers == 1:
+        return _search(instance, model, _Workers(run), t0)
+    with ThreadPoolExecutor(max_workers=cfg.workers, thread_name_prefix="gtsp") as pool:
+        return _search(instance, model, _Workers(run, pool), t0)
+
+
+def _search(instance: GtspInstance, model: _Model, workers: _Workers, t0: float) -> SolveResult:
+    """The memetic of :func:`solve` over its prepared model, with the runs of ``workers``."""
+    run = workers.runs[0]
+    cfg = run.config
+    m = run.m
     deadline = t0 + cfg.time_limit_s
     target = -math.inf if cfg.target_cost is None else cfg.target_cost
     # with large clusters (viewpoints) local search from scratch is dear: the population then
     # grows from a seed tour by ruin and recreate instead of from random tours
     grow_from_seed = model.members.size > _SEED_CLUSTER_SIZE * m
-    run.focused = grow_from_seed
+    for r in workers.runs:
+        r.focused = grow_from_seed
     t_ls = time.perf_counter()
     best_t = run.improve(run.seed_tour() if grow_from_seed else run.random_tour())
     best_c = run.cost(best_t)
@@ -444,18 +514,21 @@ def solve(instance: GtspInstance, config: SolverConfig | None = None) -> SolveRe
     pop_size = cfg.population_size
     if cfg.max_generations is None and grow_from_seed:
         t_ls = max(trace[0][0] - (t_ls - t0), 1e-6)
-        pop_size = int(np.clip(cfg.time_limit_s / (_SEARCHES_PER_MEMBER * t_ls), 4,
-                               cfg.population_size))
+        pop_size = int(np.clip(cfg.time_limit_s * cfg.workers / (_SEARCHES_PER_MEMBER * t_ls),
+                               4, cfg.population_size))
     n_elite = max(1, round(cfg.elite_fraction * pop_size))
     others: list[np.ndarray] = []
     if grow_from_seed and cfg.anneal_fraction > 0:
         budget = (None if cfg.max_generations is None
                   else round(cfg.anneal_fraction * cfg.max_generations * pop_size))
-        best_t, best_c, ended = _anneal(run, best_t, best_c, t0, budget, target, trace)
-        # the other trajectories' bests of distinct costs, cheapest first: a first population
+        first = best_t
+        outcomes = workers.each(lambda r: _anneal(r, first if r is run else None, t0, budget,
+                                                  target, trace))
+        best_t, best_c, _ = min(outcomes, key=lambda o: o[1])
+        # the trajectories' bests of distinct costs, cheapest first: a first population
         # across basins
         kept = [best_c]
-        for other_t, other_c in sorted(ended, key=lambda e: e[1]):
+        for other_t, other_c in sorted((e for o in outcomes for e in o[2]), key=lambda e: e[1]):
             if all(abs(other_c - k) > model.eps for k in kept):
                 others.append(other_t)
                 kept.append(other_c)
@@ -465,16 +538,18 @@ def solve(instance: GtspInstance, config: SolverConfig | None = None) -> SolveRe
             return generations >= cfg.max_generations
         return time.perf_counter() >= deadline or best_c <= target
 
+    def member(r: _Memetic, parent: np.ndarray) -> np.ndarray:
+        if grow_from_seed and restarts == 0:
+            return r.improve(r.ruin(parent), parent)
+        return r.improve(r.random_tour())
+
     while not out_of_budget():
         pop = [best_t] if restarts == 0 or cfg.keep_best_on_restart else []
         if restarts == 0:
             pop.extend(others[:pop_size - 1])
         while len(pop) < pop_size and not (
                 cfg.max_generations is None and time.perf_counter() >= deadline):
-            if grow_from_seed and restarts == 0:
-                pop.append(run.improve(run.ruin(best_t), best_t))
-            else:
-                pop.append(run.improve(run.random_tour()))
+            pop.extend(workers.each(member, best_t)[:pop_size - len(pop)])
         costs = np.array([run.cost(t) for t in pop])
         stall = 0
         pop_best = float(costs.min())
@@ -484,20 +559,12 @@ def solve(instance: GtspInstance, config: SolverConfig | None = None) -> SolveRe
             new_costs = [float(costs[i]) for i in order[:n_elite]]
             tries = 0
             while len(new) < pop_size and tries < 4 * pop_size:
-                tries += 1
-                if run.rng.random() < cfg.crossover_fraction:
-                    a = run.select(costs)
-                    b = run.select(costs)
-                    child = run.improve(run.crossover(pop[a], pop[b]), pop[a], pop[b])
-                else:
-                    parent = pop[run.select(costs)]
-                    child = run.ruin(parent) if cfg.mutation == "ruin" else run.mutate(parent)
-                    child = run.improve(child, parent)
-                c = run.cost(child)
-                if any(abs(c - other) <= model.eps for other in new_costs):
-                    continue
-                new.append(child)
-                new_costs.append(c)
+                for child, c in workers.each(_Memetic.child, pop, costs):
+                    tries += 1
+                    if len(new) == pop_size or any(abs(c - o) <= model.eps for o in new_costs):
+                        continue
+                    new.append(child)
+                    new_costs.append(c)
             pop = new
             costs = np.array(new_costs)
             generations += 1
@@ -516,6 +583,7 @@ def solve(instance: GtspInstance, config: SolverConfig | None = None) -> SolveRe
     if not math.isfinite(tour.cost) or (math.isfinite(model.big) and tour.cost >= model.big):
         raise InfeasibleError("no tour of finite cost found: some clusters cannot be linked")
     seconds = time.perf_counter() - t0
+    trace = _monotone(trace)
     return SolveResult(tour=tour, cost=tour.cost, seconds=seconds, time_to_best_s=trace[-1][0],
                        generations=generations, restarts=restarts - 1 if restarts else 0,
                        trace=tuple(trace))
