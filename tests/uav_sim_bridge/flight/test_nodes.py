@@ -125,4 +125,15 @@ def test_five_waypoint_flight_in_the_sitl_through_the_bridge_is_recorded(
         scan = store.deserialize_cdr(raw, "sensor_msgs/msg/PointCloud2")
         assert scan.header.frame_id == "lidar" and scan.width * scan.height > 0
     for vp in VIEWPOINTS:
-        assert np.linalg.norm(track - vp, axis=1).min() < 0.3
+        assert _distance_to_polyline(np.asarray(vp, dtype=float), track) < 0.3
+
+
+def _distance_to_polyline(point: np.ndarray, track: np.ndarray) -> float:
+    """Distance from ``point`` to the flown track between its samples (the odometry comes at
+    a wall-clock rate, so under load the samples of a 6x SITL lie farther apart than 0.3 m)."""
+    a, b = track[:-1], track[1:]
+    ab = b - a
+    t = np.clip(np.einsum("ij,ij->i", point - a, ab) / np.maximum((ab * ab).sum(axis=1), 1e-12),
+                0.0, 1.0)
+    return float(np.linalg.norm(a + t[:, None] * ab - point, axis=1).min())
+
