@@ -74,13 +74,13 @@ def _searched_from_random(seed: int, radius: int):  # type: ignore[no-untyped-de
 
 def test_windowed_co_leaves_no_gaining_window_of_the_radius() -> None:
     model, _, opt = _searched_from_random(4, 2)
-    work = np.empty((3, 12))
-    par = np.empty((30, 12), dtype=np.int64)
+    work = np.empty((1, 12), model.XM.dtype)
+    layers = np.empty((30, 12), model.XM.dtype)
     path = np.empty(30, dtype=np.int64)
     for a in range(30):
         assert not ls.window_optimize(model.D, model.X, model.XM, model.zin, opt.copy(), a, 5,
                                       model.members, model.offsets, model.cluster_of,
-                                      model.eps, work, par, path)
+                                      model.eps, work, layers, path)
 
 
 def test_focused_search_with_repick_leaves_no_gaining_repick_move() -> None:

@@ -134,14 +134,14 @@ def test_coordinate_cluster_optimization_matches_brute_force(dims: int, start: b
 @pytest.mark.parametrize("symmetric", [True, False])
 def test_window_optimization_matches_brute_force_and_keeps_the_rest(symmetric: bool) -> None:
     instance, model, _, t = _model(11, 9, symmetric=symmetric)
-    work = np.empty((3, 4))
-    par = np.empty((9, 4), dtype=np.int64)
+    work = np.empty((1, 4), model.XM.dtype)
+    layers = np.empty((9, 4), model.XM.dtype)
     path = np.empty(9, dtype=np.int64)
     for a, w in ((7, 4), (2, 3), (0, 1)):
         u = t.copy()
         gained = ls.window_optimize(model.D, model.X, model.XM, model.zin, u, a, w,
                                     model.members, model.offsets, model.cluster_of, model.eps,
-                                    work, par, path)
+                                    work, layers, path)
         inside = np.zeros(9, dtype=bool)
         inside[[(a + k) % 9 for k in range(w)]] = True
         assert (u[~inside] == t[~inside]).all()
@@ -153,12 +153,12 @@ def test_window_optimization_on_coordinates_with_a_free_return_to_start() -> Non
     instance = _blobs(4, 5, 4, 3, start=True)
     model = _prepare(instance)
     t = np.array([instance.clusters[k][-1] for k in (5, 2, 0, 4, 1, 3)])
-    work = np.empty((3, 4))
-    par = np.empty((6, 4), dtype=np.int64)
+    work = np.empty((1, 4), model.XM.dtype)
+    layers = np.empty((6, 4), model.XM.dtype)
     path = np.empty(6, dtype=np.int64)
     u = t.copy()
     ls.window_optimize(model.D, model.X, model.XM, model.zin, u, 3, 3, model.members,
-                       model.offsets, model.cluster_of, model.eps, work, par, path)
+                       model.offsets, model.cluster_of, model.eps, work, layers, path)
     assert instance.tour_cost(u) == pytest.approx(_window_brute_force(instance, t, 3, 3),
                                                   abs=1e-12)
 

@@ -19,7 +19,7 @@ def insertion_tour(D, X, XM, zin, members, offsets, cluster_of, seq):  # type: i
     m = seq.size
     cur = np.empty(m, dtype=np.int64)
     cur[0] = members[offsets[seq[0]]]
-    fa = np.empty(np.diff(offsets).max())
+    fa = np.empty(np.diff(offsets).max(), XM.dtype)
     tb = np.empty_like(fa)
     edges = np.empty((2, m), dtype=np.int64)
     for n in range(1, m):

@@ -171,7 +171,7 @@ def _workspace(t, cluster_of):  # type: ignore[no-untyped-def]
 
 @njit(cache=True, nogil=True)
 def _window_pass(D, X, XM, zin, t, members, offsets, cluster_of, pos, eps, touched, radius,  # type: ignore[no-untyped-def]
-                 dirty, work, par, path):
+                 dirty, work, layers, path):
     """CO restricted to the windows within ``radius`` positions of a touched cluster (one
     window per run of such positions); marks re-picked clusters and their tour neighbours
     dirty, returns whether any window gained."""
@@ -199,8 +199,8 @@ def _window_pass(D, X, XM, zin, t, members, offsets, cluster_of, pos, eps, touch
         w = 0
         while k + w < m and inwin[(start + k + w) % m]:
             w += 1
-        if window_optimize(D, X, XM, zin, t, p, w, members, offsets, cluster_of, eps, work, par,
-                           path):
+        if window_optimize(D, X, XM, zin, t, p, w, members, offsets, cluster_of, eps, work,
+                           layers, path):
             gained = True
         k += w
     if gained:
@@ -225,8 +225,8 @@ def focused_local_search(D, X, XM, zin, t, members, offsets, cluster_of, nbr, ep
         return cluster_optimize(D, X, XM, zin, t, members, offsets, cluster_of)
     pos, fwd, bwd, buf = _workspace(t, cluster_of)
     maxsize = np.diff(offsets).max()
-    work = np.empty((3, maxsize))
-    par = np.empty((m, maxsize), dtype=np.int64)
+    work = np.empty((3, maxsize), XM.dtype)
+    layers = np.empty((m, maxsize), XM.dtype)
     path = np.empty(m, dtype=np.int64)
     edges = np.empty((3, 1 + 2 * nbr.shape[1]), dtype=np.int64)
     edges2 = np.empty((2, 1), dtype=np.int64)
@@ -266,7 +266,7 @@ def focused_local_search(D, X, XM, zin, t, members, offsets, cluster_of, nbr, ep
                 dirty[c] = False
         if radius > 0:
             if not _window_pass(D, X, XM, zin, t, members, offsets, cluster_of, pos, eps,
-                                touched, radius, dirty, work, par, path):
+                                touched, radius, dirty, work, layers, path):
                 return t
             touched[:] = False
             _refresh(D, X, zin, t, cluster_of, pos, fwd, bwd)

@@ -10,7 +10,9 @@ Every kernel takes the cost as ``(D, X, zin)``: ``D`` an n x n matrix, or empty 
 node coordinates (Euclidean cost computed on the fly, nodes past ``X`` are zero-cost dummies and
 edges into node ``zin`` are free: an open tour). Kernels that scan whole clusters also take
 ``XM``, the coordinates in ``members`` order with one row per dimension, so the costs from one
-node to every node of a cluster are computed by contiguous (SIMD) loops.
+node to every node of a cluster are computed by contiguous (SIMD) loops. Those scans run in the
+precision of ``XM`` and of the work buffers (float32 for coordinates: twice the SIMD lanes);
+every move they find is costed again exactly from ``X`` before it is taken.
 """
 
 from __future__ import annotations
@@ -56,9 +58,10 @@ def _euclid_to_cluster(X, XM, u, lo, size, out):  # type: ignore[no-untyped-def]
     for k in range(size):
         out[k] = 0.0
     for d in range(XM.shape[0]):
-        xu = X[u, d]
+        xu = XM.dtype.type(X[u, d])
+        xs = XM[d, lo:lo + size]
         for k in range(size):
-            e = xu - XM[d, lo + k]
+            e = xu - xs[k]
             out[k] += e * e
     for k in range(size):
         out[k] = np.sqrt(out[k])
@@ -152,17 +155,22 @@ def _positions(t, cluster_of, pos):  # type: ignore[no-untyped-def]
         pos[cluster_of[t[k]]] = k
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _walk(D, X, zin, t, fwd, i, j):  # type: ignore[no-untyped-def]
+    """Cost of the tour walk t[i] -> ... -> t[j] from the prefix costs (0 <= i <= j <= m; j = m
+    is t[0] again)."""
+    m = t.size
+    if j < m:
+        return fwd[j] - fwd[i]
+    return fwd[m - 1] - fwd[i] + edge_cost(D, X, zin, t[m - 1], t[0])
+
+
 @njit(cache=True, nogil=True)
 def _two_opt_delta(D, X, zin, t, fwd, bwd, i, j):  # type: ignore[no-untyped-def]
     """Gain of reversing t[i+1..j] (0 <= i, i + 2 <= j < m)."""
     m = t.size
-    a = t[i]
-    a2 = t[i + 1]
-    b = t[j]
-    b2 = t[(j + 1) % m]
-    return (edge_cost(D, X, zin, a, b) + edge_cost(D, X, zin, a2, b2)
-            - edge_cost(D, X, zin, a, a2) - edge_cost(D, X, zin, b, b2)
-            + (bwd[j] - bwd[i + 1]) - (fwd[j] - fwd[i + 1]))
+    return (edge_cost(D, X, zin, t[i], t[j]) + edge_cost(D, X, zin, t[i + 1], t[(j + 1) % m])
+            + (bwd[j] - bwd[i + 1]) - _walk(D, X, zin, t, fwd, i, j + 1))
 
 
 @njit(cache=True, nogil=True)
@@ -180,8 +188,7 @@ def two_opt_repick_delta(D, X, XM, zin, t, fwd, bwd, i, j, members, offsets, clu
     b0 = t[j - 1]
     b = t[j]
     b2 = t[(j + 1) % m]
-    old = (edge_cost(D, X, zin, a, a2) + edge_cost(D, X, zin, a2, a3)
-           + edge_cost(D, X, zin, b0, b) + edge_cost(D, X, zin, b, b2) + fwd[j - 1] - fwd[i + 2])
+    old = _walk(D, X, zin, t, fwd, i, j + 1)
     bound = (edge_cost(D, X, zin, a, b0) + edge_cost(D, X, zin, a3, b2) + bwd[j - 1] - bwd[i + 2]
              - old)
     if bound >= 0.0:
@@ -251,22 +258,27 @@ def two_opt_pass(D, X, zin, t, cluster_of, nbr, eps):  # type: ignore[no-untyped
 @njit(cache=True, nogil=True)
 def cheapest_by_coords(X, XM, zin, a, b, members, lo, hi, fa, tb, best):  # type: ignore[no-untyped-def]
     """First node of members[lo:hi] whose detour a -> v -> b minus the Euclidean edge a -> b is
-    below ``best``: ``(detour, v)``, or ``(best, -1)``; ``fa`` and ``tb`` hold the cluster."""
+    below ``best``: ``(detour, v)``, or ``(best, -1)``; ``fa`` and ``tb`` hold the cluster. The
+    scan runs in the precision of ``XM``; the detour returned is exact."""
     D = np.empty((0, 0))
     e = edge_cost(D, X, zin, a, b)
     size = hi - lo
     if size > 1 and a < X.shape[0] and b < X.shape[0] and b != zin and XM.shape[0] == 3:
         # one fused loop for the common case: both ends real, 3D
-        ax = X[a, 0]
-        ay = X[a, 1]
-        az = X[a, 2]
-        bx = X[b, 0]
-        by = X[b, 1]
-        bz = X[b, 2]
+        real = XM.dtype.type
+        ax = real(X[a, 0])
+        ay = real(X[a, 1])
+        az = real(X[a, 2])
+        bx = real(X[b, 0])
+        by = real(X[b, 1])
+        bz = real(X[b, 2])
+        xs = XM[0, lo:hi]
+        ys = XM[1, lo:hi]
+        zs = XM[2, lo:hi]
         for k in range(size):
-            vx = XM[0, lo + k]
-            vy = XM[1, lo + k]
-            vz = XM[2, lo + k]
+            vx = xs[k]
+            vy = ys[k]
+            vz = zs[k]
             dx = ax - vx
             dy = ay - vy
             dz = az - vz
@@ -279,13 +291,18 @@ def cheapest_by_coords(X, XM, zin, a, b, members, lo, hi, fa, tb, best):  # type
         costs_to(D, X, XM, zin, b, members, lo, hi, tb)
         for k in range(size):
             fa[k] += tb[k]
+    below = fa.dtype.type(best + e)
     best_v = -1
     for k in range(size):
-        ins = fa[k] - e
-        if ins < best:
-            best = ins
+        if fa[k] < below:
+            below = fa[k]
             best_v = members[lo + k]
-    return best, best_v
+    if best_v < 0:
+        return best, -1
+    exact = edge_cost(D, X, zin, a, best_v) + edge_cost(D, X, zin, best_v, b) - e
+    if exact < best:
+        return exact, best_v
+    return best, -1
 
 
 @njit(cache=True, nogil=True)
@@ -373,7 +390,7 @@ def insertion_pass(D, X, XM, zin, t, members, offsets, cluster_of, nbr, eps):  #
     improved = False
     buf = np.empty(m, dtype=t.dtype)
     pos = np.empty(cluster_of.max() + 2, dtype=np.int64)
-    work = np.empty((2, np.diff(offsets).max()))
+    work = np.empty((2, np.diff(offsets).max()), XM.dtype)
     edges = np.empty((3, 1 + 2 * nbr.shape[1]), dtype=np.int64)
     _positions(t, cluster_of, pos)
     for c in range(offsets.size - 1):
@@ -476,53 +493,65 @@ def or_opt_pass(D, X, zin, t, cluster_of, nbr, eps, max_len):  # type: ignore[no
 
 
 @njit(cache=True, nogil=True)
-def _relax_euclid(XM, plo, phi, lo, hi, prev, cur, row):  # type: ignore[no-untyped-def]
+def _relax_euclid(XM, plo, phi, lo, hi, prev, cur):  # type: ignore[no-untyped-def]
     """One layer of :func:`best_path` between two clusters of real nodes with Euclidean cost:
-    cur[v] = min over u of prev[u] + |u v|, row[v] = the first u attaining it (one fused,
-    vectorizable loop per u)."""
+    cur[v] = min over u of prev[u] + |u v|, by one elementwise-min loop over v per u (SIMD in
+    the precision of ``XM``; the argmin is recovered on the way back)."""
     size = hi - lo
     for vi in range(size):
         cur[vi] = np.inf
-        row[vi] = 0
-    three = XM.shape[0] == 3
-    for ui in range(phi - plo):
-        pu = prev[ui]
-        ux = XM[0, plo + ui]
-        uy = XM[1, plo + ui]
-        if three:
+    xs = XM[0, lo:hi]
+    ys = XM[1, lo:hi]
+    if XM.shape[0] == 3:
+        zs = XM[2, lo:hi]
+        for ui in range(phi - plo):
+            pu = prev[ui]
+            ux = XM[0, plo + ui]
+            uy = XM[1, plo + ui]
             uz = XM[2, plo + ui]
             for vi in range(size):
-                dx = ux - XM[0, lo + vi]
-                dy = uy - XM[1, lo + vi]
-                dz = uz - XM[2, lo + vi]
-                val = pu + np.sqrt(dx * dx + dy * dy + dz * dz)
-                better = val < cur[vi]
-                cur[vi] = val if better else cur[vi]
-                row[vi] = ui if better else row[vi]
-        else:
+                dx = ux - xs[vi]
+                dy = uy - ys[vi]
+                dz = uz - zs[vi]
+                cur[vi] = min(cur[vi], pu + np.sqrt(dx * dx + dy * dy + dz * dz))
+    else:
+        for ui in range(phi - plo):
+            pu = prev[ui]
+            ux = XM[0, plo + ui]
+            uy = XM[1, plo + ui]
             for vi in range(size):
-                dx = ux - XM[0, lo + vi]
-                dy = uy - XM[1, lo + vi]
-                val = pu + np.sqrt(dx * dx + dy * dy)
-                better = val < cur[vi]
-                cur[vi] = val if better else cur[vi]
-                row[vi] = ui if better else row[vi]
+                dx = ux - xs[vi]
+                dy = uy - ys[vi]
+                cur[vi] = min(cur[vi], pu + np.sqrt(dx * dx + dy * dy))
 
 
 @njit(cache=True, nogil=True)
-def best_path(D, X, XM, zin, t, a, w, left, right, members, offsets, cluster_of, work, par, out):  # type: ignore[no-untyped-def]
+def _argmin_plus(a, b, size):  # type: ignore[no-untyped-def]
+    """First k < size minimising a[k] + b[k], and that sum."""
+    best = np.inf
+    idx = 0
+    for k in range(size):
+        val = a[k] + b[k]
+        if val < best:
+            best = val
+            idx = k
+    return idx, best
+
+
+@njit(cache=True, nogil=True)
+def best_path(D, X, XM, zin, t, a, w, left, right, members, offsets, cluster_of, work, layers,  # type: ignore[no-untyped-def]
+              out):
     """Cheapest walk left -> a node of the cluster of each of t[a..a+w-1] (cyclic, that order)
     -> right: a shortest path through the layered graph (GK eq. 3), O(w s^2) for clusters of s
-    nodes. Writes the nodes to out[:w] and returns the cost; ``work`` is 3 x (largest cluster),
-    ``par`` w x (largest cluster)."""
+    nodes. layers[k] holds the cheapest walk from left to each node of the k-th cluster; the
+    path is read back from them. Writes the nodes to out[:w] and returns the cost, in the
+    precision of ``layers`` (w x (largest cluster)); ``work`` is 1 x (largest cluster)."""
     m = t.size
-    prev = work[0]
-    cur = work[1]
-    dist = work[2]
+    dist = work[0]
     c = cluster_of[t[a % m]]
     lo = offsets[c]
     hi = offsets[c + 1]
-    costs_from(D, X, XM, zin, left, members, lo, hi, prev)
+    costs_from(D, X, XM, zin, left, members, lo, hi, layers[0])
     for k in range(1, w):
         plo = lo
         phi = hi
@@ -530,52 +559,29 @@ def best_path(D, X, XM, zin, t, a, w, left, right, members, offsets, cluster_of,
         lo = offsets[c]
         hi = offsets[c + 1]
         size = hi - lo
-        row = par[k]
-        if D.shape[0] > 0:
-            for vi in range(size):
-                v = members[lo + vi]
-                bestv = np.inf
-                bu = 0
-                for ui in range(phi - plo):
-                    val = prev[ui] + D[members[plo + ui], v]
-                    if val < bestv:
-                        bestv = val
-                        bu = ui
-                cur[vi] = bestv
-                row[vi] = bu
-            for vi in range(size):
-                prev[vi] = cur[vi]
-            continue
-        if size > 1 and phi - plo > 1:
-            _relax_euclid(XM, plo, phi, lo, hi, prev, cur, row)
-            for vi in range(size):
-                prev[vi] = cur[vi]
+        prev = layers[k - 1]
+        cur = layers[k]
+        if D.shape[0] == 0 and size > 1 and phi - plo > 1:
+            _relax_euclid(XM, plo, phi, lo, hi, prev, cur)
             continue
         for vi in range(size):
             cur[vi] = np.inf
-            row[vi] = 0
         for ui in range(phi - plo):
             costs_from(D, X, XM, zin, members[plo + ui], members, lo, hi, dist)
             pu = prev[ui]
             for vi in range(size):
-                val = pu + dist[vi]
-                better = val < cur[vi]
-                cur[vi] = val if better else cur[vi]
-                row[vi] = ui if better else row[vi]
-        for vi in range(size):
-            prev[vi] = cur[vi]
+                cur[vi] = min(cur[vi], pu + dist[vi])
     costs_to(D, X, XM, zin, right, members, lo, hi, dist)
-    total = np.inf
-    idx = 0
-    for vi in range(hi - lo):
-        val = prev[vi] + dist[vi]
-        if val < total:
-            total = val
-            idx = vi
-    for k in range(w - 1, -1, -1):
-        c = cluster_of[t[(a + k) % m]]
-        out[k] = members[offsets[c] + idx]
-        idx = par[k, idx]
+    idx, total = _argmin_plus(layers[w - 1], dist, hi - lo)
+    for k in range(w - 1, 0, -1):
+        v = members[lo + idx]
+        out[k] = v
+        c = cluster_of[t[(a + k - 1) % m]]
+        lo = offsets[c]
+        hi = offsets[c + 1]
+        costs_to(D, X, XM, zin, v, members, lo, hi, dist)
+        idx, _ = _argmin_plus(layers[k - 1], dist, hi - lo)
+    out[0] = members[lo + idx]
     return total
 
 
@@ -602,8 +608,8 @@ def cluster_optimize(D, X, XM, zin, t, members, offsets, cluster_of):  # type: i
     out = t.copy()
     best_total = np.inf
     c0 = cluster_of[t[pos0]]
-    work = np.empty((3, maxsize))
-    par = np.empty((max(m - 1, 1), maxsize), dtype=np.int64)
+    work = np.empty((1, maxsize), XM.dtype)
+    layers = np.empty((max(m - 1, 1), maxsize), XM.dtype)
     path = np.empty(max(m - 1, 1), dtype=np.int64)
     for si in range(offsets[c0], offsets[c0 + 1]):
         s = members[si]
@@ -611,7 +617,7 @@ def cluster_optimize(D, X, XM, zin, t, members, offsets, cluster_of):  # type: i
             total = edge_cost(D, X, zin, s, s)
         else:
             total = best_path(D, X, XM, zin, t, pos0 + 1, m - 1, s, s, members, offsets,
-                              cluster_of, work, par, path)
+                              cluster_of, work, layers, path)
         if total < best_total:
             best_total = total
             out[0] = s
@@ -620,7 +626,8 @@ def cluster_optimize(D, X, XM, zin, t, members, offsets, cluster_of):  # type: i
 
 
 @njit(cache=True, nogil=True)
-def window_optimize(D, X, XM, zin, t, a, w, members, offsets, cluster_of, eps, work, par, path):  # type: ignore[no-untyped-def]
+def window_optimize(D, X, XM, zin, t, a, w, members, offsets, cluster_of, eps, work, layers,  # type: ignore[no-untyped-def]
+                    path):
     """Re-pick the nodes of t[a..a+w-1] (cyclic, w <= m - 1) for the cheapest walk between
     their fixed tour neighbours (CO restricted to a window); in place, returns whether it
     gained. Buffers as for :func:`best_path`."""
@@ -634,9 +641,15 @@ def window_optimize(D, X, XM, zin, t, a, w, members, offsets, cluster_of, eps, w
         before += edge_cost(D, X, zin, u, v)
         u = v
     before += edge_cost(D, X, zin, u, right)
-    total = best_path(D, X, XM, zin, t, a, w, left, right, members, offsets, cluster_of, work,
-                      par, path)
-    if total >= before - eps:
+    best_path(D, X, XM, zin, t, a, w, left, right, members, offsets, cluster_of, work, layers,
+              path)
+    after = 0.0
+    u = left
+    for k in range(w):
+        after += edge_cost(D, X, zin, u, path[k])
+        u = path[k]
+    after += edge_cost(D, X, zin, u, right)
+    if after >= before - eps:
         return False
     for k in range(w):
         t[(a + k) % m] = path[k]
@@ -689,7 +702,7 @@ def ruin_recreate(D, X, XM, zin, t, members, offsets, cluster_of, order, seed_cl
             cur[n] = t[s]
             where[cluster_of[t[s]]] = n
             n += 1
-    fa = np.empty(np.diff(offsets).max())
+    fa = np.empty(np.diff(offsets).max(), XM.dtype)
     tb = np.empty_like(fa)
     edges = np.empty((2, max(m, 2 * near)), dtype=np.int64)
     for r in range(k):

@@ -38,7 +38,8 @@ class SolverConfig:
     generation keeps the ``elite_fraction`` best, then fills the population with crossover
     children (``crossover_fraction``) or mutants (ruin-and-recreate of up to ``ruin_fraction``
     of the clusters, or a segment move), each polished by local search over ``neighbors``
-    candidate clusters and Or-opt segments up to ``max_or_opt_len``; after
+    candidate clusters and Or-opt segments up to ``max_or_opt_len`` (on large clusters with
+    coordinates: none); after
     ``stall_generations`` without gain the population restarts (keeping the best if
     ``keep_best_on_restart``). On instances with large clusters (viewpoints) the local search
     runs CO only within ``co_window`` positions of what changed (0: over the whole tour) and a
@@ -180,7 +181,8 @@ def _prepare(instance: GtspInstance) -> _Model:
         scale = float(np.median(np.abs(D[D < big]))) if D.size else 1.0
     else:
         D = np.zeros((0, 0))
-        X = instance.coords  # type: ignore[assignment]
+        # centred: the float32 cluster scans then keep their precision far from the origin
+        X = instance.coords - instance.coords.mean(axis=0)  # type: ignore[union-attr]
         if not instance.closed:
             if start is not None:
                 zin = start
@@ -205,8 +207,9 @@ def _prepare(instance: GtspInstance) -> _Model:
 
 
 def _member_coords(X: np.ndarray, members: np.ndarray) -> np.ndarray:
-    """Coordinates of ``members`` in that order, one row per dimension (zero for dummies)."""
-    XM = np.zeros((X.shape[1], members.size))
+    """Coordinates of ``members`` in that order, one row per dimension (zero for dummies), in
+    float32 (the precision of the cluster scans; float64 and unused for a cost matrix)."""
+    XM = np.zeros((X.shape[1], members.size), dtype=np.float32 if X.shape[0] else np.float64)
     real = members < X.shape[0]
     XM[:, real] = X[members[real]].T
     return XM
@@ -255,6 +258,10 @@ class _Memetic:
         self.rng = np.random.default_rng(config.seed)
         self.m = model.offsets.size - 1
         self.focused = False
+        # Or-opt in the focused search only on matrices (asymmetric costs want its reversals):
+        # on 150 x 100 viewpoint coordinates it moved a segment in 0.05 of the 60 cluster
+        # visits of a local search, for a fifth of its time and no better tours
+        self.or_opt_len = config.max_or_opt_len if model.D.shape[0] else 1
         sizes = np.diff(model.offsets)
         if model.D.shape[0] == 0 and float(sizes.sum()) ** 2 > _EXACT_PAIRS:
             dist = _centroid_distances(model)
@@ -285,9 +292,8 @@ class _Memetic:
             for parent in parents:
                 dirty &= changed_clusters(t, parent, mo.cluster_of, self.m)
             return focused_local_search(mo.D, mo.X, mo.XM, mo.zin, t, mo.members, mo.offsets,
-                                        mo.cluster_of, self.nbr, mo.eps,
-                                        self.config.max_or_opt_len, dirty, self.config.co_window,
-                                        self.config.two_opt_repick)
+                                        mo.cluster_of, self.nbr, mo.eps, self.or_opt_len, dirty,
+                                        self.config.co_window, self.config.two_opt_repick)
         return local_search(mo.D, mo.X, mo.XM, mo.zin, t, mo.members, mo.offsets, mo.cluster_of,
                             self.nbr, mo.eps, self.config.max_or_opt_len)
 
