@@ -49,7 +49,9 @@ class SolverConfig:
     mean edges, see ``_anneal``), each ended after ``anneal_patience`` children without gain
     on its own best (0: one trajectory), before the population takes over from their bests;
     with ``two_opt_repick`` the local search also tries 2-opt moves that re-pick the nodes at
-    both ends of the reversed segment. ``workers`` threads run trajectories and make
+    both ends of the reversed segment, and the last ``polish_fraction`` of the time (with
+    ``max_generations``: until a pass gains nothing; 0: never) sweeps the best tour (see
+    ``_polish``). ``workers`` threads run trajectories and make
     children side by side (the kernels release the GIL); each has its own random stream, so a
     generation budget stays deterministic, and ``workers=1`` is the sequential search.
     """
@@ -72,6 +74,7 @@ class SolverConfig:
     anneal_temperature: float = 0.01
     anneal_patience: int = 30
     two_opt_repick: bool = True
+    polish_fraction: float = 0.15
     workers: int = 1
     max_generations: int | None = None
     target_cost: float | None = None
@@ -109,6 +112,8 @@ class SolverConfig:
                              f"{self.anneal_temperature}")
         if self.anneal_patience < 0:
             raise ValueError(f"anneal_patience must be >= 0, got {self.anneal_patience}")
+        if not 0.0 <= self.polish_fraction < 1.0:
+            raise ValueError(f"polish_fraction must be in [0, 1), got {self.polish_fraction}")
         if self.workers < 1:
             raise ValueError(f"workers must be >= 1, got {self.workers}")
         if self.max_generations is not None and self.max_generations < 0:
@@ -136,6 +141,13 @@ _SEARCHES_PER_MEMBER = 40.0
 
 #: Above this many node pairs, coordinate clusters are ranked by centroid distance.
 _EXACT_PAIRS = 4.0e6
+
+#: Ruin sizes of the polish sweep: on 1 s viewpoint tours (150 x 100) a few tenths of a per
+#: cent above the best known, the sweep's gains came from ruins of 7 and 8 clusters.
+_POLISH_RUIN = range(6, 10)
+
+#: Sweep candidates each worker tries per round of the polish.
+_POLISH_CHUNK = 4
 
 
 @dataclass
@@ -256,6 +268,7 @@ class _Memetic:
         self.model = model
         self.config = config
         self.rng = np.random.default_rng(config.seed)
+        self.worker = 0
         self.m = model.offsets.size - 1
         self.focused = False
         # Or-opt in the focused search only on matrices (asymmetric costs want its reversals):
@@ -277,6 +290,7 @@ class _Memetic:
         other = object.__new__(_Memetic)
         other.__dict__.update(self.__dict__)
         other.rng = np.random.default_rng((self.config.seed, worker)) if worker else self.rng
+        other.worker = worker
         return other
 
     def cost(self, t: np.ndarray) -> float:
@@ -351,14 +365,28 @@ class _Memetic:
         """Ruin and recreate the nearest 3..max(4, ruin_fraction * m) clusters of a random one."""
         if self.m < 5:
             return self.mutate(p)
-        mo = self.model
         hi = max(4, int(self.config.ruin_fraction * self.m))
         k = min(int(self.rng.integers(3, hi + 1)), self.m - 2)
-        seed = int(self.rng.integers(0, self.m))
-        picks = self.rng.permutation(k)
+        return self.ruin_at(p, int(self.rng.integers(0, self.m)), k)
+
+    def ruin_at(self, p: np.ndarray, seed: int, k: int) -> np.ndarray:
+        """Ruin ``seed`` and its k - 1 nearest clusters, recreate them in a random order."""
+        mo = self.model
         return ruin_recreate(mo.D, mo.X, mo.XM, mo.zin, p, mo.members, mo.offsets, mo.cluster_of,
-                             self.order, seed, k, picks,
+                             self.order, seed, k, self.rng.permutation(k),
                              self.config.ruin_near if self.focused else 0)
+
+    def best_ruin(self, t: np.ndarray, c: float, tries: list[list[tuple[int, int]]]
+                  ) -> tuple[np.ndarray, float]:
+        """The cheapest polished child of ``t`` by the ruins at (seed, k) of this worker's list
+        in ``tries``, or (t, c)."""
+        best_t, best_c = t, c
+        for seed, k in tries[self.worker]:
+            child = self.improve(self.ruin_at(t, seed, k), t)
+            cost = self.cost(child)
+            if cost < best_c - self.model.eps:
+                best_t, best_c = child, cost
+        return best_t, best_c
 
     def select(self, costs: np.ndarray) -> int:
         cand = self.rng.integers(0, costs.size, size=self.config.tournament_size)
@@ -457,6 +485,37 @@ def _anneal(run: _Memetic, t: np.ndarray | None, t0: float, budget: int | None,
                 trace.append((time.perf_counter() - t0, best_c))
 
 
+def _polish(workers: _Workers, t: np.ndarray, c: float, until: float | None, target: float,
+            t0: float, trace: list[tuple[float, float]]) -> tuple[np.ndarray, float]:
+    """Endgame on the best tour (large clusters): the ruins of ``_POLISH_RUIN`` clusters around
+    every cluster in a random order, each polished, the best of each round taken if it gains.
+    A 1 s run often ends in the right corridor but a few clusters off the best known tour
+    (3 to 8 tour edges differ, at 0.005% to 0.1%), where the anneal's random ruins of up to
+    a quarter of the clusters seldom land: this sweep closes most of those. Until ``until``
+    (a perf_counter time) or ``target``; without ``until`` until a pass gains nothing.
+    Each round gives every worker its own ``_POLISH_CHUNK`` candidates."""
+    run = workers.runs[0]
+    sizes = [k for k in _POLISH_RUIN if k <= run.m - 2]
+    step = _POLISH_CHUNK * len(workers.runs)
+    while sizes:
+        tries = [(int(seed), k) for seed in run.rng.permutation(run.m) for k in sizes]
+        gained = False
+        for at in range(0, len(tries), step):
+            if c <= target or (until is not None and time.perf_counter() >= until):
+                return t, c
+            rounds = [tries[at + w * _POLISH_CHUNK:at + (w + 1) * _POLISH_CHUNK]
+                      for w in range(len(workers.runs))]
+            best_t, best_c = min(workers.each(_Memetic.best_ruin, t, c, rounds),
+                                 key=lambda o: o[1])
+            if best_c < c - run.model.eps:
+                t, c = best_t, best_c
+                gained = True
+                trace.append((time.perf_counter() - t0, c))
+        if not gained and until is None:
+            break
+    return t, c
+
+
 #: Guards the shared trace when several workers anneal at once.
 _TRACE_LOCK = threading.Lock()
 
@@ -504,11 +563,12 @@ def _search(instance: GtspInstance, model: _Model, workers: _Workers, t0: float)
     run = workers.runs[0]
     cfg = run.config
     m = run.m
-    deadline = t0 + cfg.time_limit_s
     target = -math.inf if cfg.target_cost is None else cfg.target_cost
     # with large clusters (viewpoints) local search from scratch is dear: the population then
     # grows from a seed tour by ruin and recreate instead of from random tours
     grow_from_seed = model.members.size > _SEED_CLUSTER_SIZE * m
+    polish = grow_from_seed and cfg.polish_fraction > 0
+    deadline = t0 + cfg.time_limit_s * (1.0 - cfg.polish_fraction if polish else 1.0)
     for r in workers.runs:
         r.focused = grow_from_seed
     t_ls = time.perf_counter()
@@ -585,6 +645,10 @@ def _search(instance: GtspInstance, model: _Model, workers: _Workers, t0: float)
                 best_t = pop[k].copy()
                 trace.append((time.perf_counter() - t0, best_c))
         restarts += 1
+    if polish:
+        best_t, best_c = _polish(workers, best_t, best_c,
+                                 None if cfg.max_generations is not None
+                                 else t0 + cfg.time_limit_s, target, t0, trace)
     tour = _finish(instance, model, best_t)
     if not math.isfinite(tour.cost) or (math.isfinite(model.big) and tour.cost >= model.big):
         raise InfeasibleError("no tour of finite cost found: some clusters cannot be linked")
