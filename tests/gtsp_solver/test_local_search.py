@@ -170,14 +170,14 @@ def test_cheapest_by_coords_is_the_cheapest_detour() -> None:
     tb = np.empty(7)
     start = instance.start
     for a, b in ((0, 20), (3, start), (start, 9)):
-        best, v = ls.cheapest_by_coords(model.X, model.XM, model.zin, a, b, model.members, 7,
+        best, v = ls.cheapest_by_coords(model.D, model.X, model.XM, model.zin, a, b, model.members, 7,
                                         14, fa, tb, np.inf)
         free_in = b == start
         detours = [instance.cost(a, u) + (0.0 if free_in else instance.cost(u, b))
                    - (0.0 if free_in else instance.cost(a, b)) for u in instance.clusters[1]]
         assert v == instance.clusters[1][int(np.argmin(detours))]
         assert best == pytest.approx(min(detours), abs=1e-12)
-        assert ls.cheapest_by_coords(model.X, model.XM, model.zin, a, b, model.members, 7, 14,
+        assert ls.cheapest_by_coords(model.D, model.X, model.XM, model.zin, a, b, model.members, 7, 14,
                                      fa, tb, min(detours) - 1e-9) == (min(detours) - 1e-9, -1)
 
 

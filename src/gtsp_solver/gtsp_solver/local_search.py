@@ -256,11 +256,10 @@ def two_opt_pass(D, X, zin, t, cluster_of, nbr, eps):  # type: ignore[no-untyped
 
 
 @njit(cache=True, nogil=True)
-def cheapest_by_coords(X, XM, zin, a, b, members, lo, hi, fa, tb, best):  # type: ignore[no-untyped-def]
+def cheapest_by_coords(D, X, XM, zin, a, b, members, lo, hi, fa, tb, best):  # type: ignore[no-untyped-def]
     """First node of members[lo:hi] whose detour a -> v -> b minus the Euclidean edge a -> b is
-    below ``best``: ``(detour, v)``, or ``(best, -1)``; ``fa`` and ``tb`` hold the cluster. The
+    below ``best`` (``D`` is the empty matrix of coordinate costs): ``(detour, v)``, or ``(best, -1)``; ``fa`` and ``tb`` hold the cluster. The
     scan runs in the precision of ``XM``; the detour returned is exact."""
-    D = np.empty((0, 0))
     e = edge_cost(D, X, zin, a, b)
     size = hi - lo
     if size > 1 and a < X.shape[0] and b < X.shape[0] and b != zin and XM.shape[0] == 3:
@@ -325,7 +324,7 @@ def cheapest_insertion(D, X, XM, zin, edges, ne, members, lo, hi, fa, tb, best):
                     best_h = h
                     best_v = v
         else:
-            best, v = cheapest_by_coords(X, XM, zin, a, b, members, lo, hi, fa, tb, best)
+            best, v = cheapest_by_coords(D, X, XM, zin, a, b, members, lo, hi, fa, tb, best)
             if v >= 0:
                 best_h = h
                 best_v = v
