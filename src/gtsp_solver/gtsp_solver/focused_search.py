@@ -23,6 +23,7 @@ from gtsp_solver.local_search import (
     edge_cost,
     move_node,
     move_segment,
+    repick_bound,
     sequence_cost,
     two_opt_repick_delta,
     window_optimize,
@@ -97,6 +98,9 @@ def _try_two_opt_repick(D, X, XM, zin, t, p, members, offsets, cluster_of, nbr, 
     for h in range(_two_opt_candidates(t, p, cluster_of, nbr, pos, 3, ends)):
         i = ends[0, h]
         j = ends[1, h]
+        if repick_bound(D, X, zin, t, fwd, bwd, i, j) >= 0.0:
+            # most candidates end here, before the heavier call that scans nodes
+            continue
         delta, u, v = two_opt_repick_delta(D, X, XM, zin, t, fwd, bwd, i, j, members, offsets,
                                            cluster_of, work, edges)
         if delta < best:

@@ -28,6 +28,7 @@ __all__ = [
     "insertion_pass",
     "local_search",
     "or_opt_pass",
+    "repick_bound",
     "sequence_cost",
     "two_opt_pass",
     "two_opt_repick_delta",
@@ -174,6 +175,16 @@ def _two_opt_delta(D, X, zin, t, fwd, bwd, i, j):  # type: ignore[no-untyped-def
 
 
 @njit(cache=True, nogil=True)
+def repick_bound(D, X, zin, t, fwd, bwd, i, j):  # type: ignore[no-untyped-def]
+    """A lower bound on :func:`two_opt_repick_delta` for metric costs, from the tour alone: a
+    detour a -> u -> b0 is at least the edge a -> b0 (callers skip the node scans when it is
+    not negative)."""
+    m = t.size
+    return (edge_cost(D, X, zin, t[i], t[j - 1]) + edge_cost(D, X, zin, t[i + 2], t[(j + 1) % m])
+            + bwd[j - 1] - bwd[i + 2] - _walk(D, X, zin, t, fwd, i, j + 1))
+
+
+@njit(cache=True, nogil=True)
 def two_opt_repick_delta(D, X, XM, zin, t, fwd, bwd, i, j, members, offsets, cluster_of, work,  # type: ignore[no-untyped-def]
                          edges):
     """Gain of reversing t[i+1..j] (0 <= i, i + 3 <= j < m) with a new node for each end of
@@ -189,8 +200,7 @@ def two_opt_repick_delta(D, X, XM, zin, t, fwd, bwd, i, j, members, offsets, clu
     b = t[j]
     b2 = t[(j + 1) % m]
     old = _walk(D, X, zin, t, fwd, i, j + 1)
-    bound = (edge_cost(D, X, zin, a, b0) + edge_cost(D, X, zin, a3, b2) + bwd[j - 1] - bwd[i + 2]
-             - old)
+    bound = repick_bound(D, X, zin, t, fwd, bwd, i, j)
     if bound >= 0.0:
         # no node choice can gain: each detour a -> u -> b0 is at least the edge a -> b0
         return bound, -1, -1
