@@ -129,7 +129,7 @@ def test_reaches_best_known_on_gtsplib_40d198(gtsplib: Path) -> None:
                                    {"mutation": "flip"}, {"ruin_fraction": 0.0},
                                    {"co_window": -1}, {"ruin_near": -1},
                                    {"anneal_fraction": 1.0}, {"anneal_temperature": 0.0},
-                                   {"workers": 0}])
+                                   {"polish_fraction": 1.0}, {"workers": 0}])
 def test_config_rejects_bad_values(field: dict[str, object]) -> None:
     with pytest.raises(ValueError, match=next(iter(field))):
         SolverConfig(**field)  # type: ignore[arg-type]
@@ -308,3 +308,34 @@ def test_restarted_trajectories_are_deterministic_and_their_best_is_kept() -> No
         assert best_c == pytest.approx(min(c for _, c in ended))
         assert all(c == pytest.approx(run.cost(e)) for e, c in ended)
     assert ends[0] == ends[1]
+
+
+def test_polish_sweep_improves_a_short_run_deterministically() -> None:
+    """A generation budget's polish is deterministic with one worker or two, and takes a run
+    that ended above the best tour (seed 3: 31.03 before the sweep) lower."""
+    instance = _large_cluster_instance(3, m=14)
+    cfg = {"max_generations": 1, "population_size": 4, "seed": 3}
+    plain = solve(instance, SolverConfig(polish_fraction=0.0, **cfg))  # type: ignore[arg-type]
+    polished = solve(instance, SolverConfig(**cfg))  # type: ignore[arg-type]
+    instance.check_tour(polished.tour.nodes)
+    assert polished.cost < plain.cost - 1e-6
+    assert solve(instance, SolverConfig(**cfg)).tour == polished.tour  # type: ignore[arg-type]
+    costs = [c for _, c in polished.trace]
+    assert costs == sorted(costs, reverse=True) and len(set(costs)) == len(costs)
+    two = [solve(instance, SolverConfig(workers=2, **cfg)) for _ in range(2)]  # type: ignore[arg-type]
+    assert two[0].tour == two[1].tour
+    assert two[0].cost < plain.cost - 1e-6
+
+
+def test_coordinates_far_from_the_origin_keep_their_optimum() -> None:
+    """The cluster scans run in float32 on coordinates centred at their mean: a scene given in
+    UTM-like metres is solved as well as the same scene near the origin."""
+    near = _large_clusters(5, start=True, closed=False)
+    far = GtspInstance(clusters=near.clusters, coords=near.coords + np.array([4.5e5, 5.6e6, 310.0]),
+                       start=near.start, closed=False)
+    assert _prepare(far).XM.dtype == np.float32
+    result = solve(far, SolverConfig(max_generations=4, population_size=5))
+    far.check_tour(result.tour.nodes)
+    assert result.cost == pytest.approx(_optimum_over_orders(near), rel=1e-9)
+    matrix = GtspInstance(clusters=near.clusters, cost_matrix=np.ones((61, 61)))
+    assert _prepare(matrix).XM.dtype == np.float64
