@@ -71,10 +71,10 @@ class SolverConfig:
     co_window: int = 3
     ruin_near: int = 12
     anneal_fraction: float = 0.7
-    anneal_temperature: float = 0.01
+    anneal_temperature: float = 0.04
     anneal_patience: int = 30
     two_opt_repick: bool = True
-    polish_fraction: float = 0.15
+    polish_fraction: float = 0.1
     workers: int = 1
     max_generations: int | None = None
     target_cost: float | None = None
