@@ -87,7 +87,7 @@ def test_focused_search_with_repick_leaves_no_gaining_repick_move() -> None:
     model, run, opt = _searched_from_random(5, 0)
     dirty = np.zeros(30, dtype=bool)
     pos = np.empty(30, dtype=np.int64)
-    fwd = np.empty(30)
+    fwd = np.empty(31)
     bwd = np.empty(30)
     fs._refresh(model.D, model.X, model.zin, opt, model.cluster_of, pos, fwd, bwd)
     ends = np.empty((2, 2 * run.nbr.shape[1]), dtype=np.int64)

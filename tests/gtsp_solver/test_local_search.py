@@ -224,7 +224,7 @@ def test_two_opt_repick_delta_matches_brute_force(kind: str) -> None:
     # from a poor tour most moves gain; from a local optimum most are pruned
     for t in (first_nodes, run.improve(run.random_tour())):
         m = t.size
-        fwd = np.empty(m)
+        fwd = np.empty(m + 1)
         bwd = np.empty(m)
         ls._prefix(model.D, model.X, model.zin, t, fwd, bwd)
         before = instance.tour_cost(t)

@@ -20,7 +20,6 @@ from gtsp_solver.local_search import (
     best_insertion_move,
     best_or_opt_move,
     cluster_optimize,
-    edge_cost,
     move_node,
     move_segment,
     repick_bound,
@@ -169,7 +168,7 @@ def _try_or_opt(D, X, zin, t, i, length, cluster_of, nbr, pos, fwd, bwd, eps, di
 def _workspace(t, cluster_of):  # type: ignore[no-untyped-def]
     m = t.size
     n_clusters = cluster_of.max() + 1
-    return (np.empty(n_clusters, dtype=np.int64), np.empty(m), np.empty(m),
+    return (np.empty(n_clusters, dtype=np.int64), np.empty(m + 1), np.empty(m),
             np.empty(m, dtype=t.dtype))
 
 
@@ -275,7 +274,7 @@ def focused_local_search(D, X, XM, zin, t, members, offsets, cluster_of, nbr, ep
             touched[:] = False
             _refresh(D, X, zin, t, cluster_of, pos, fwd, bwd)
             continue
-        before = fwd[m - 1] + edge_cost(D, X, zin, t[m - 1], t[0])
+        before = fwd[m]
         opt = cluster_optimize(D, X, XM, zin, t, members, offsets, cluster_of)
         if sequence_cost(D, X, zin, opt) >= before - eps:
             return t

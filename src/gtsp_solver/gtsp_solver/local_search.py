@@ -6,9 +6,12 @@ Or-opt of segments of two and three clusters, and cluster optimization (CO): the
 per cluster for a fixed cluster order by a shortest path through the layered graph (eq. 3).
 Asymmetric costs are handled exactly through prefix sums of forward and backward edge costs.
 
-Every kernel takes the cost as ``(D, X, zin)``: ``D`` an n x n matrix, or empty with ``X`` the
+Every kernel takes the cost as ``(D, X, zin)``: ``D`` an n x n matrix, or None with ``X`` the
 node coordinates (Euclidean cost computed on the fly, nodes past ``X`` are zero-cost dummies and
-edges into node ``zin`` are free: an open tour). Kernels that scan whole clusters also take
+edges into node ``zin`` are free: an open tour). None rather than an empty matrix lets numba
+compile each kind without the other's branches, and the coordinate cost is computed
+branch-free: a kernel whose inlined helpers branch increfs and decrefs its array arguments on
+every call, and those atomics were 40% of a local search on viewpoints (32% now). Kernels that scan whole clusters also take
 ``XM``, the coordinates in ``members`` order with one row per dimension, so the costs from one
 node to every node of a cluster are computed by contiguous (SIMD) loops. Those scans run in the
 precision of ``XM`` and of the work buffers (float32 for coordinates: twice the SIMD lanes);
@@ -18,7 +21,7 @@ every move they find is costed again exactly from ``X`` before it is taken.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from numba import njit, uint64
 
 __all__ = [
     "best_path",
@@ -38,19 +41,17 @@ __all__ = [
 
 @njit(cache=True, nogil=True, inline="always")
 def edge_cost(D, X, zin, i, j):  # type: ignore[no-untyped-def]
-    """Cost of the edge from node i to node j."""
-    if D.shape[0] > 0:
+    """Cost of the edge from node i to node j (branch-free on coordinates)."""
+    if D is not None:
         return D[i, j]
-    if j == zin:
-        return 0.0
     n = X.shape[0]
-    if i >= n or j >= n:
-        return 0.0
+    ii = min(i, n - 1)
+    jj = min(j, n - 1)
     s = 0.0
     for k in range(X.shape[1]):
-        d = X[i, k] - X[j, k]
+        d = X[ii, k] - X[jj, k]
         s += d * d
-    return np.sqrt(s)
+    return np.sqrt(s) * ((j != zin) & (i < n) & (j < n))
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -74,7 +75,7 @@ def costs_from(D, X, XM, zin, u, members, lo, hi, out):  # type: ignore[no-untyp
     size = hi - lo
     if size == 1:
         out[0] = edge_cost(D, X, zin, u, members[lo])
-    elif D.shape[0] > 0:
+    elif D is not None:
         for k in range(size):
             out[k] = D[u, members[lo + k]]
     elif u >= X.shape[0]:
@@ -90,7 +91,7 @@ def costs_to(D, X, XM, zin, u, members, lo, hi, out):  # type: ignore[no-untyped
     size = hi - lo
     if size == 1:
         out[0] = edge_cost(D, X, zin, members[lo], u)
-    elif D.shape[0] > 0:
+    elif D is not None:
         for k in range(size):
             out[k] = D[members[lo + k], u]
     elif u >= X.shape[0] or u == zin:
@@ -112,12 +113,15 @@ def sequence_cost(D, X, zin, t):  # type: ignore[no-untyped-def]
 
 @njit(cache=True, nogil=True)
 def _prefix(D, X, zin, t, fwd, bwd):  # type: ignore[no-untyped-def]
-    """fwd[k] = cost of t[0] -> ... -> t[k]; bwd[k] = cost of the reverse walk t[k] -> ... -> t[0]."""
+    """fwd[k] = cost of t[0] -> ... -> t[k], fwd[m] that of the closed tour (fwd holds m + 1);
+    bwd[k] = cost of the reverse walk t[k] -> ... -> t[0]."""
+    m = t.size
     fwd[0] = 0.0
     bwd[0] = 0.0
-    for k in range(1, t.size):
+    for k in range(1, m):
         fwd[k] = fwd[k - 1] + edge_cost(D, X, zin, t[k - 1], t[k])
         bwd[k] = bwd[k - 1] + edge_cost(D, X, zin, t[k], t[k - 1])
+    fwd[m] = fwd[m - 1] + edge_cost(D, X, zin, t[m - 1], t[0])
 
 
 @njit(cache=True, nogil=True)
@@ -132,7 +136,7 @@ def cluster_distances(D, X, zin, members, offsets):  # type: ignore[no-untyped-d
                 u = members[ui]
                 for vi in range(offsets[b], offsets[b + 1]):
                     v = members[vi]
-                    if D.shape[0] > 0:
+                    if D is not None:
                         d = min(D[u, v], D[v, u])
                     elif u >= X.shape[0] or v >= X.shape[0]:
                         d = 0.0
@@ -143,7 +147,7 @@ def cluster_distances(D, X, zin, members, offsets):  # type: ignore[no-untyped-d
                             d += e * e
                     if d < best:
                         best = d
-            if D.shape[0] == 0:
+            if D is None:
                 best = np.sqrt(best)
             dist[a, b] = best
             dist[b, a] = best
@@ -156,22 +160,12 @@ def _positions(t, cluster_of, pos):  # type: ignore[no-untyped-def]
         pos[cluster_of[t[k]]] = k
 
 
-@njit(cache=True, nogil=True, inline="always")
-def _walk(D, X, zin, t, fwd, i, j):  # type: ignore[no-untyped-def]
-    """Cost of the tour walk t[i] -> ... -> t[j] from the prefix costs (0 <= i <= j <= m; j = m
-    is t[0] again)."""
-    m = t.size
-    if j < m:
-        return fwd[j] - fwd[i]
-    return fwd[m - 1] - fwd[i] + edge_cost(D, X, zin, t[m - 1], t[0])
-
-
 @njit(cache=True, nogil=True)
 def _two_opt_delta(D, X, zin, t, fwd, bwd, i, j):  # type: ignore[no-untyped-def]
     """Gain of reversing t[i+1..j] (0 <= i, i + 2 <= j < m)."""
     m = t.size
     return (edge_cost(D, X, zin, t[i], t[j]) + edge_cost(D, X, zin, t[i + 1], t[(j + 1) % m])
-            + (bwd[j] - bwd[i + 1]) - _walk(D, X, zin, t, fwd, i, j + 1))
+            + (bwd[j] - bwd[i + 1]) - (fwd[j + 1] - fwd[i]))
 
 
 @njit(cache=True, nogil=True)
@@ -181,7 +175,7 @@ def repick_bound(D, X, zin, t, fwd, bwd, i, j):  # type: ignore[no-untyped-def]
     not negative)."""
     m = t.size
     return (edge_cost(D, X, zin, t[i], t[j - 1]) + edge_cost(D, X, zin, t[i + 2], t[(j + 1) % m])
-            + bwd[j - 1] - bwd[i + 2] - _walk(D, X, zin, t, fwd, i, j + 1))
+            + bwd[j - 1] - bwd[i + 2] - (fwd[j + 1] - fwd[i]))
 
 
 @njit(cache=True, nogil=True)
@@ -199,7 +193,7 @@ def two_opt_repick_delta(D, X, XM, zin, t, fwd, bwd, i, j, members, offsets, clu
     b0 = t[j - 1]
     b = t[j]
     b2 = t[(j + 1) % m]
-    old = _walk(D, X, zin, t, fwd, i, j + 1)
+    old = (fwd[j + 1] - fwd[i])
     bound = repick_bound(D, X, zin, t, fwd, bwd, i, j)
     if bound >= 0.0:
         # no node choice can gain: each detour a -> u -> b0 is at least the edge a -> b0
@@ -226,7 +220,7 @@ def two_opt_pass(D, X, zin, t, cluster_of, nbr, eps):  # type: ignore[no-untyped
     m = t.size
     if m < 3:
         return False
-    fwd = np.empty(m)
+    fwd = np.empty(m + 1)
     bwd = np.empty(m)
     pos = np.empty(cluster_of.max() + 2, dtype=np.int64)
     _prefix(D, X, zin, t, fwd, bwd)
@@ -268,38 +262,59 @@ def two_opt_pass(D, X, zin, t, cluster_of, nbr, eps):  # type: ignore[no-untyped
 @njit(cache=True, nogil=True)
 def cheapest_by_coords(D, X, XM, zin, a, b, members, lo, hi, fa, tb, best):  # type: ignore[no-untyped-def]
     """First node of members[lo:hi] whose detour a -> v -> b minus the Euclidean edge a -> b is
-    below ``best`` (``D`` is the empty matrix of coordinate costs): ``(detour, v)``, or ``(best, -1)``; ``fa`` and ``tb`` hold the cluster. The
-    scan runs in the precision of ``XM``; the detour returned is exact."""
+    below ``best`` (``D`` None): ``(detour, v)``, or ``(best, -1)``; ``fa`` and ``tb`` hold the
+    cluster. The scan runs in the precision of ``XM`` and calls nothing (dummy ends and a free
+    edge into ``zin`` are masked), so it touches no reference count; the detour returned is
+    exact."""
     e = edge_cost(D, X, zin, a, b)
     size = hi - lo
-    if size > 1 and a < X.shape[0] and b < X.shape[0] and b != zin and XM.shape[0] == 3:
-        # one fused loop for the common case: both ends real, 3D
-        real = XM.dtype.type
-        ax = real(X[a, 0])
-        ay = real(X[a, 1])
-        az = real(X[a, 2])
-        bx = real(X[b, 0])
-        by = real(X[b, 1])
-        bz = real(X[b, 2])
-        xs = XM[0, lo:hi]
-        ys = XM[1, lo:hi]
-        zs = XM[2, lo:hi]
-        for k in range(size):
-            vx = xs[k]
-            vy = ys[k]
-            vz = zs[k]
+    if size == 1:
+        v = members[lo]
+        detour = edge_cost(D, X, zin, a, v) + edge_cost(D, X, zin, v, b) - e
+        if detour < best:
+            return detour, v
+        return best, -1
+    n = X.shape[0]
+    real = XM.dtype.type
+    wa = real(a < n)
+    wb = real((b < n) & (b != zin))
+    ia = min(a, n - 1)
+    ib = min(b, n - 1)
+    if XM.shape[0] == 3:
+        ax = real(X[ia, 0])
+        ay = real(X[ia, 1])
+        az = real(X[ia, 2])
+        bx = real(X[ib, 0])
+        by = real(X[ib, 1])
+        bz = real(X[ib, 2])
+        # unsigned indices: no negative-index check (which makes gathers) and no views
+        base = uint64(lo)
+        for k in range(uint64(size)):
+            vx = XM[0, base + k]
+            vy = XM[1, base + k]
+            vz = XM[2, base + k]
             dx = ax - vx
             dy = ay - vy
             dz = az - vz
             ex = bx - vx
             ey = by - vy
             ez = bz - vz
-            fa[k] = np.sqrt(dx * dx + dy * dy + dz * dz) + np.sqrt(ex * ex + ey * ey + ez * ez)
+            fa[k] = (wa * np.sqrt(dx * dx + dy * dy + dz * dz)
+                     + wb * np.sqrt(ex * ex + ey * ey + ez * ez))
     else:
-        costs_from(D, X, XM, zin, a, members, lo, hi, fa)
-        costs_to(D, X, XM, zin, b, members, lo, hi, tb)
         for k in range(size):
-            fa[k] += tb[k]
+            fa[k] = 0.0
+            tb[k] = 0.0
+        for q in range(XM.shape[0]):
+            xa = real(X[ia, q])
+            xb = real(X[ib, q])
+            for k in range(size):
+                da = xa - XM[q, lo + k]
+                db = xb - XM[q, lo + k]
+                fa[k] += da * da
+                tb[k] += db * db
+        for k in range(size):
+            fa[k] = wa * np.sqrt(fa[k]) + wb * np.sqrt(tb[k])
     below = fa.dtype.type(best + e)
     best_v = -1
     for k in range(size):
@@ -324,7 +339,7 @@ def cheapest_insertion(D, X, XM, zin, edges, ne, members, lo, hi, fa, tb, best):
     for h in range(ne):
         a = edges[0, h]
         b = edges[1, h]
-        if D.shape[0] > 0:
+        if D is not None:
             e = D[a, b]
             for k in range(lo, hi):
                 v = members[k]
@@ -570,7 +585,7 @@ def best_path(D, X, XM, zin, t, a, w, left, right, members, offsets, cluster_of,
         size = hi - lo
         prev = layers[k - 1]
         cur = layers[k]
-        if D.shape[0] == 0 and size > 1 and phi - plo > 1:
+        if D is None and size > 1 and phi - plo > 1:
             _relax_euclid(XM, plo, phi, lo, hi, prev, cur)
             continue
         for vi in range(size):

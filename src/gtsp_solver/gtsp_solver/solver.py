@@ -154,7 +154,7 @@ _POLISH_CHUNK = 4
 class _Model:
     """Arrays the numba kernels work on (start cluster reduced, open tours made closed)."""
 
-    D: np.ndarray
+    D: np.ndarray | None
     X: np.ndarray
     XM: np.ndarray
     zin: int
@@ -192,7 +192,7 @@ def _prepare(instance: GtspInstance) -> _Model:
         X = np.zeros((0, 2))
         scale = float(np.median(np.abs(D[D < big]))) if D.size else 1.0
     else:
-        D = np.zeros((0, 0))
+        D = None
         # centred: the float32 cluster scans then keep their precision far from the origin
         X = instance.coords - instance.coords.mean(axis=0)  # type: ignore[union-attr]
         if not instance.closed:
@@ -213,7 +213,8 @@ def _prepare(instance: GtspInstance) -> _Model:
         cluster_of[c] = k
     eps = 0.5 if instance.integral else 1e-9 * max(scale, 1e-300)
     X = np.ascontiguousarray(X)
-    return _Model(D=np.ascontiguousarray(D), X=X, XM=_member_coords(X, members), zin=zin,
+    return _Model(D=None if D is None else np.ascontiguousarray(D), X=X,
+                  XM=_member_coords(X, members), zin=zin,
                   members=members, offsets=offsets, cluster_of=cluster_of, dummy=dummy, big=big,
                   eps=eps)
 
@@ -274,9 +275,9 @@ class _Memetic:
         # Or-opt in the focused search only on matrices (asymmetric costs want its reversals):
         # on 150 x 100 viewpoint coordinates it moved a segment in 0.05 of the 60 cluster
         # visits of a local search, for a fifth of its time and no better tours
-        self.or_opt_len = config.max_or_opt_len if model.D.shape[0] else 1
+        self.or_opt_len = config.max_or_opt_len if model.D is not None else 1
         sizes = np.diff(model.offsets)
-        if model.D.shape[0] == 0 and float(sizes.sum()) ** 2 > _EXACT_PAIRS:
+        if model.D is None and float(sizes.sum()) ** 2 > _EXACT_PAIRS:
             dist = _centroid_distances(model)
         else:
             dist = cluster_distances(model.D, model.X, model.zin, model.members, model.offsets)
