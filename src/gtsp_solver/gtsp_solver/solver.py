@@ -142,8 +142,8 @@ _SEARCHES_PER_MEMBER = 40.0
 #: Above this many node pairs, coordinate clusters are ranked by centroid distance.
 _EXACT_PAIRS = 4.0e6
 
-#: Ruin sizes of the polish sweep: on 1 s viewpoint tours (150 x 100) a few tenths of a per
-#: cent above the best known, the sweep's gains came from ruins of 7 and 8 clusters.
+#: Ruin sizes of the polish sweep: on 1 s viewpoint tours (150 x 100) 0.005-0.1% above the
+#: best known, the sweep's gains came from ruins of 7 and 8 clusters.
 _POLISH_RUIN = range(6, 10)
 
 #: Sweep candidates each worker tries per round of the polish.
