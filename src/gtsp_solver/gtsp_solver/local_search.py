@@ -41,17 +41,18 @@ __all__ = [
 
 @njit(cache=True, nogil=True, inline="always")
 def edge_cost(D, X, zin, i, j):  # type: ignore[no-untyped-def]
-    """Cost of the edge from node i to node j (branch-free on coordinates)."""
+    """Cost of the edge from node i to node j (branch-free on coordinates: even the builtin
+    ``min`` branches, and a branch here makes every caller reference-count its arrays)."""
     if D is not None:
         return D[i, j]
     n = X.shape[0]
-    ii = min(i, n - 1)
-    jj = min(j, n - 1)
+    ii = i - (i >= n) * (i - n + 1)
+    jj = j - (j >= n) * (j - n + 1)
     s = 0.0
     for k in range(X.shape[1]):
         d = X[ii, k] - X[jj, k]
         s += d * d
-    return np.sqrt(s) * ((j != zin) & (i < n) & (j < n))
+    return np.sqrt(s) * (j != zin) * (i < n) * (j < n)
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -278,8 +279,8 @@ def cheapest_by_coords(D, X, XM, zin, a, b, members, lo, hi, fa, tb, best):  # t
     real = XM.dtype.type
     wa = real(a < n)
     wb = real((b < n) & (b != zin))
-    ia = min(a, n - 1)
-    ib = min(b, n - 1)
+    ia = a - (a >= n) * (a - n + 1)
+    ib = b - (b >= n) * (b - n + 1)
     if XM.shape[0] == 3:
         ax = real(X[ia, 0])
         ay = real(X[ia, 1])
