@@ -11,11 +11,11 @@ node coordinates (Euclidean cost computed on the fly, nodes past ``X`` are zero-
 edges into node ``zin`` are free: an open tour). None rather than an empty matrix lets numba
 compile each kind without the other's branches, and the coordinate cost is computed
 branch-free: a kernel whose inlined helpers branch increfs and decrefs its array arguments on
-every call, and those atomics were 40% of a local search on viewpoints (32% now). Kernels that scan whole clusters also take
-``XM``, the coordinates in ``members`` order with one row per dimension, so the costs from one
-node to every node of a cluster are computed by contiguous (SIMD) loops. Those scans run in the
-precision of ``XM`` and of the work buffers (float32 for coordinates: twice the SIMD lanes);
-every move they find is costed again exactly from ``X`` before it is taken.
+every call, atomics that were 37% of a 1 s viewpoint run. Kernels that scan whole clusters
+also take ``XM``, the coordinates in ``members`` order with one row per dimension, so the
+costs from one node to every node of a cluster are computed by contiguous (SIMD) loops. Those
+scans run in the precision of ``XM`` and of the work buffers (float32 for coordinates: twice
+the SIMD lanes); every move they find is costed again exactly from ``X`` before it is taken.
 """
 
 from __future__ import annotations
@@ -194,7 +194,7 @@ def two_opt_repick_delta(D, X, XM, zin, t, fwd, bwd, i, j, members, offsets, clu
     b0 = t[j - 1]
     b = t[j]
     b2 = t[(j + 1) % m]
-    old = (fwd[j + 1] - fwd[i])
+    old = fwd[j + 1] - fwd[i]
     bound = repick_bound(D, X, zin, t, fwd, bwd, i, j)
     if bound >= 0.0:
         # no node choice can gain: each detour a -> u -> b0 is at least the edge a -> b0
@@ -264,9 +264,8 @@ def two_opt_pass(D, X, zin, t, cluster_of, nbr, eps):  # type: ignore[no-untyped
 def cheapest_by_coords(D, X, XM, zin, a, b, members, lo, hi, fa, tb, best):  # type: ignore[no-untyped-def]
     """First node of members[lo:hi] whose detour a -> v -> b minus the Euclidean edge a -> b is
     below ``best`` (``D`` None): ``(detour, v)``, or ``(best, -1)``; ``fa`` and ``tb`` hold the
-    cluster. The scan runs in the precision of ``XM`` and calls nothing (dummy ends and a free
-    edge into ``zin`` are masked), so it touches no reference count; the detour returned is
-    exact."""
+    cluster. The scan runs in the precision of ``XM``, with dummy ends and a free edge into
+    ``zin`` masked rather than branched on; the detour returned is exact."""
     e = edge_cost(D, X, zin, a, b)
     size = hi - lo
     if size == 1:
