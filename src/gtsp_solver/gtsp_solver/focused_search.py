@@ -16,6 +16,7 @@ from numba import njit
 from gtsp_solver.local_search import (
     _positions,
     _prefix,
+    _reverse,
     _two_opt_delta,
     best_insertion_move,
     best_or_opt_move,
@@ -31,20 +32,20 @@ from gtsp_solver.local_search import (
 __all__ = ["changed_clusters", "focused_local_search"]
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, _nrt=False)
 def _refresh(D, X, zin, t, cluster_of, pos, fwd, bwd):  # type: ignore[no-untyped-def]
     """Recompute positions and prefix costs after a move."""
     _positions(t, cluster_of, pos)
     _prefix(D, X, zin, t, fwd, bwd)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, _nrt=False)
 def _mark(t, cluster_of, dirty, k):  # type: ignore[no-untyped-def]
     """Mark the cluster at position k (cyclic) for another look."""
     dirty[cluster_of[t[k % t.size]]] = True
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, _nrt=False)
 def _two_opt_candidates(t, p, cluster_of, nbr, pos, min_len, ends):  # type: ignore[no-untyped-def]
     """The 2-opt moves reversing t[i+1..j], j - i >= min_len, that put the cluster at position
     p next to a neighbour cluster: written to ``ends`` (2 x 2 neighbours) as (i, j) in the
@@ -69,14 +70,14 @@ def _two_opt_candidates(t, p, cluster_of, nbr, pos, min_len, ends):  # type: ign
     return n
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, _nrt=False)
 def _try_two_opt(D, X, zin, t, p, cluster_of, nbr, pos, fwd, bwd, eps, dirty, ends):  # type: ignore[no-untyped-def]
     """First improving 2-opt move with a new edge at the node of position p; applied."""
     for h in range(_two_opt_candidates(t, p, cluster_of, nbr, pos, 2, ends)):
         i = ends[0, h]
         j = ends[1, h]
         if _two_opt_delta(D, X, zin, t, fwd, bwd, i, j) < -eps:
-            t[i + 1:j + 1] = t[i + 1:j + 1][::-1].copy()
+            _reverse(t, i + 1, j)
             for k in (i, i + 1, j, j + 1):
                 _mark(t, cluster_of, dirty, k)
             _refresh(D, X, zin, t, cluster_of, pos, fwd, bwd)
@@ -84,7 +85,7 @@ def _try_two_opt(D, X, zin, t, p, cluster_of, nbr, pos, fwd, bwd, eps, dirty, en
     return False
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, _nrt=False)
 def _try_two_opt_repick(D, X, XM, zin, t, p, members, offsets, cluster_of, nbr, pos, fwd, bwd,  # type: ignore[no-untyped-def]
                         eps, dirty, ends, work, edges):
     """Best 2-opt move with a new edge at the cluster of position p whose reversed segment
@@ -110,7 +111,7 @@ def _try_two_opt_repick(D, X, XM, zin, t, p, members, offsets, cluster_of, nbr, 
             best_v = v
     if best_i < 0:
         return False
-    t[best_i + 1:best_j + 1] = t[best_i + 1:best_j + 1][::-1].copy()
+    _reverse(t, best_i + 1, best_j)
     t[best_i + 1] = best_u
     t[best_j] = best_v
     for k in (best_i, best_i + 1, best_i + 2, best_j - 1, best_j, best_j + 1):
@@ -119,7 +120,7 @@ def _try_two_opt_repick(D, X, XM, zin, t, p, members, offsets, cluster_of, nbr, 
     return True
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, _nrt=False)
 def _try_insertion(D, X, XM, zin, t, c, members, offsets, cluster_of, nbr, pos, fwd, bwd, eps,  # type: ignore[no-untyped-def]
                    dirty, buf, work, edges):
     """Best move of cluster c (with its best node) next to a neighbour cluster, or its best
@@ -144,7 +145,7 @@ def _try_insertion(D, X, XM, zin, t, c, members, offsets, cluster_of, nbr, pos, 
     return True
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, _nrt=False)
 def _try_or_opt(D, X, zin, t, i, length, cluster_of, nbr, pos, fwd, bwd, eps, dirty, buf):  # type: ignore[no-untyped-def]
     """Best move of the segment t[i..i+length-1] next to a neighbour cluster of either end,
     forward or reversed; applied if it gains."""

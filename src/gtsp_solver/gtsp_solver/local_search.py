@@ -9,11 +9,13 @@ Asymmetric costs are handled exactly through prefix sums of forward and backward
 Every kernel takes the cost as ``(D, X, zin)``: ``D`` an n x n matrix, or None with ``X`` the
 node coordinates (Euclidean cost computed on the fly, nodes past ``X`` are zero-cost dummies and
 edges into node ``zin`` are free: an open tour). None rather than an empty matrix lets numba
-compile each kind without the other's branches, and the coordinate cost is computed
-branch-free: a kernel whose inlined helpers branch increfs and decrefs its array arguments on
-every call, atomics that were 37% of a 1 s viewpoint run. Kernels that scan whole clusters
-also take ``XM``, the coordinates in ``members`` order with one row per dimension, so the
-costs from one node to every node of a cluster are computed by contiguous (SIMD) loops. Those
+compile each kind without the other's branches. Kernels that allocate nothing are compiled
+without numba's reference counting (``_nrt=False``; allocating there fails to compile):
+otherwise each call increfs and decrefs its array arguments, atomics that were a quarter of a
+1 s viewpoint run (local search on 150 x 100 ruin children: 0.53 -> 0.41 ms). Kernels that
+scan whole clusters also take ``XM``, the coordinates in ``members`` order with one row per
+dimension, so the costs from one node to every node of a cluster are computed by contiguous
+(SIMD) loops. Those
 scans run in the precision of ``XM`` and of the work buffers (float32 for coordinates: twice
 the SIMD lanes); every move they find is costed again exactly from ``X`` before it is taken.
 """
@@ -39,10 +41,10 @@ __all__ = [
 ]
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, _nrt=False, inline="always")
 def edge_cost(D, X, zin, i, j):  # type: ignore[no-untyped-def]
-    """Cost of the edge from node i to node j (branch-free on coordinates: even the builtin
-    ``min`` branches, and a branch here makes every caller reference-count its arrays)."""
+    """Cost of the edge from node i to node j; on coordinates, dummy ends and the free edge
+    into ``zin`` are masked arithmetically rather than branched on."""
     if D is not None:
         return D[i, j]
     n = X.shape[0]
@@ -55,7 +57,7 @@ def edge_cost(D, X, zin, i, j):  # type: ignore[no-untyped-def]
     return np.sqrt(s) * (j != zin) * (i < n) * (j < n)
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, _nrt=False, inline="always")
 def _euclid_to_cluster(X, XM, u, lo, size, out):  # type: ignore[no-untyped-def]
     """out[k] = distance from node u to member lo + k (coordinates of the members in XM)."""
     for k in range(size):
@@ -70,7 +72,7 @@ def _euclid_to_cluster(X, XM, u, lo, size, out):  # type: ignore[no-untyped-def]
         out[k] = np.sqrt(out[k])
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, _nrt=False, inline="always")
 def costs_from(D, X, XM, zin, u, members, lo, hi, out):  # type: ignore[no-untyped-def]
     """out[k] = cost of the edge from node u to node members[lo + k], for lo + k < hi."""
     size = hi - lo
@@ -86,7 +88,7 @@ def costs_from(D, X, XM, zin, u, members, lo, hi, out):  # type: ignore[no-untyp
         _euclid_to_cluster(X, XM, u, lo, size, out)
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, _nrt=False, inline="always")
 def costs_to(D, X, XM, zin, u, members, lo, hi, out):  # type: ignore[no-untyped-def]
     """out[k] = cost of the edge from node members[lo + k] to node u, for lo + k < hi."""
     size = hi - lo
@@ -102,7 +104,7 @@ def costs_to(D, X, XM, zin, u, members, lo, hi, out):  # type: ignore[no-untyped
         _euclid_to_cluster(X, XM, u, lo, size, out)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, _nrt=False)
 def sequence_cost(D, X, zin, t):  # type: ignore[no-untyped-def]
     """Length of the closed tour through ``t``."""
     m = t.size
@@ -112,7 +114,7 @@ def sequence_cost(D, X, zin, t):  # type: ignore[no-untyped-def]
     return total
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, _nrt=False)
 def _prefix(D, X, zin, t, fwd, bwd):  # type: ignore[no-untyped-def]
     """fwd[k] = cost of t[0] -> ... -> t[k], fwd[m] that of the closed tour (fwd holds m + 1);
     bwd[k] = cost of the reverse walk t[k] -> ... -> t[0]."""
@@ -155,13 +157,24 @@ def cluster_distances(D, X, zin, members, offsets):  # type: ignore[no-untyped-d
     return dist
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, _nrt=False)
 def _positions(t, cluster_of, pos):  # type: ignore[no-untyped-def]
     for k in range(t.size):
         pos[cluster_of[t[k]]] = k
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, _nrt=False)
+def _reverse(t, lo, hi):  # type: ignore[no-untyped-def]
+    """Reverse t[lo..hi] in place."""
+    while lo < hi:
+        tmp = t[lo]
+        t[lo] = t[hi]
+        t[hi] = tmp
+        lo += 1
+        hi -= 1
+
+
+@njit(cache=True, nogil=True, _nrt=False)
 def _two_opt_delta(D, X, zin, t, fwd, bwd, i, j):  # type: ignore[no-untyped-def]
     """Gain of reversing t[i+1..j] (0 <= i, i + 2 <= j < m)."""
     m = t.size
@@ -169,7 +182,7 @@ def _two_opt_delta(D, X, zin, t, fwd, bwd, i, j):  # type: ignore[no-untyped-def
             + (bwd[j] - bwd[i + 1]) - (fwd[j + 1] - fwd[i]))
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, _nrt=False)
 def repick_bound(D, X, zin, t, fwd, bwd, i, j):  # type: ignore[no-untyped-def]
     """A lower bound on :func:`two_opt_repick_delta` for metric costs, from the tour alone: a
     detour a -> u -> b0 is at least the edge a -> b0 (callers skip the node scans when it is
@@ -179,7 +192,7 @@ def repick_bound(D, X, zin, t, fwd, bwd, i, j):  # type: ignore[no-untyped-def]
             + bwd[j - 1] - bwd[i + 2] - (fwd[j + 1] - fwd[i]))
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, _nrt=False)
 def two_opt_repick_delta(D, X, XM, zin, t, fwd, bwd, i, j, members, offsets, cluster_of, work,  # type: ignore[no-untyped-def]
                          edges):
     """Gain of reversing t[i+1..j] (0 <= i, i + 3 <= j < m) with a new node for each end of
@@ -245,14 +258,7 @@ def two_opt_pass(D, X, zin, t, cluster_of, nbr, eps):  # type: ignore[no-untyped
                     if j - i < 2:
                         continue
                     if _two_opt_delta(D, X, zin, t, fwd, bwd, i, j) < -eps:
-                        lo = i + 1
-                        hi = j
-                        while lo < hi:
-                            tmp = t[lo]
-                            t[lo] = t[hi]
-                            t[hi] = tmp
-                            lo += 1
-                            hi -= 1
+                        _reverse(t, i + 1, j)
                         _prefix(D, X, zin, t, fwd, bwd)
                         _positions(t, cluster_of, pos)
                         moved = True
@@ -260,7 +266,7 @@ def two_opt_pass(D, X, zin, t, cluster_of, nbr, eps):  # type: ignore[no-untyped
     return improved
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, _nrt=False)
 def cheapest_by_coords(D, X, XM, zin, a, b, members, lo, hi, fa, tb, best):  # type: ignore[no-untyped-def]
     """First node of members[lo:hi] whose detour a -> v -> b minus the Euclidean edge a -> b is
     below ``best`` (``D`` None): ``(detour, v)``, or ``(best, -1)``; ``fa`` and ``tb`` hold the
@@ -329,7 +335,7 @@ def cheapest_by_coords(D, X, XM, zin, a, b, members, lo, hi, fa, tb, best):  # t
     return best, -1
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, _nrt=False)
 def cheapest_insertion(D, X, XM, zin, edges, ne, members, lo, hi, fa, tb, best):  # type: ignore[no-untyped-def]
     """First (edge h, node v of members[lo:hi]) whose detour edges[0, h] -> v -> edges[1, h]
     minus that edge is below ``best``, edges in order: ``(detour, h, v)`` or ``(best, -1, -1)``.
@@ -356,7 +362,7 @@ def cheapest_insertion(D, X, XM, zin, edges, ne, members, lo, hi, fa, tb, best):
     return best, best_h, best_v
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, _nrt=False)
 def best_insertion_move(D, X, XM, zin, t, c, i, members, offsets, nbr, pos, eps, work, edges):  # type: ignore[no-untyped-def]
     """Best gaining GK insertion of cluster c (at t[i]) with its best node: ``(j, v)`` to put
     node v after t[j], ``(-2, v)`` to re-pick v in place, or ``(-1, -1)``; ``work`` is
@@ -388,7 +394,7 @@ def best_insertion_move(D, X, XM, zin, t, c, i, members, offsets, nbr, pos, eps,
     return edges[2, h], v
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, _nrt=False)
 def move_node(t, i, j, v, buf):  # type: ignore[no-untyped-def]
     """Remove t[i] and put node v after t[j], in place; ``buf`` holds m."""
     m = t.size
@@ -401,7 +407,8 @@ def move_node(t, i, j, v, buf):  # type: ignore[no-untyped-def]
         if k == j:
             buf[w] = v
             w += 1
-    t[:] = buf
+    for k in range(m):
+        t[k] = buf[k]
 
 
 @njit(cache=True, nogil=True)
@@ -432,7 +439,7 @@ def insertion_pass(D, X, XM, zin, t, members, offsets, cluster_of, nbr, eps):  #
     return improved
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, _nrt=False)
 def best_or_opt_move(D, X, zin, t, i, length, cluster_of, nbr, pos, eps):  # type: ignore[no-untyped-def]
     """Best gaining re-insertion of segment t[i..i+length-1] next to a neighbour cluster of
     either end, forward or reversed: ``(j, reversed)`` to go after t[j], or ``(-1, False)``."""
@@ -477,7 +484,7 @@ def best_or_opt_move(D, X, zin, t, i, length, cluster_of, nbr, pos, eps):  # typ
     return best_j, best_rev
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, _nrt=False)
 def move_segment(t, i, length, j, reverse, buf):  # type: ignore[no-untyped-def]
     """Move segment t[i..i+length-1] (reversed if asked) to follow t[j], in place; ``buf`` holds m."""
     m = t.size
@@ -516,7 +523,7 @@ def or_opt_pass(D, X, zin, t, cluster_of, nbr, eps, max_len):  # type: ignore[no
     return improved
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, _nrt=False)
 def _relax_euclid(XM, plo, phi, lo, hi, prev, cur):  # type: ignore[no-untyped-def]
     """One layer of :func:`best_path` between two clusters of real nodes with Euclidean cost:
     cur[v] = min over u of prev[u] + |u v|, by one elementwise-min loop over v per u (SIMD in
@@ -549,7 +556,7 @@ def _relax_euclid(XM, plo, phi, lo, hi, prev, cur):  # type: ignore[no-untyped-d
                 cur[vi] = min(cur[vi], pu + np.sqrt(dx * dx + dy * dy))
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, _nrt=False)
 def _argmin_plus(a, b, size):  # type: ignore[no-untyped-def]
     """First k < size minimising a[k] + b[k], and that sum."""
     best = np.inf
@@ -562,7 +569,7 @@ def _argmin_plus(a, b, size):  # type: ignore[no-untyped-def]
     return idx, best
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, _nrt=False)
 def best_path(D, X, XM, zin, t, a, w, left, right, members, offsets, cluster_of, work, layers,  # type: ignore[no-untyped-def]
               out):
     """Cheapest walk left -> a node of the cluster of each of t[a..a+w-1] (cyclic, that order)
@@ -649,7 +656,7 @@ def cluster_optimize(D, X, XM, zin, t, members, offsets, cluster_of):  # type: i
     return out
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, _nrt=False)
 def window_optimize(D, X, XM, zin, t, a, w, members, offsets, cluster_of, eps, work, layers,  # type: ignore[no-untyped-def]
                     path):
     """Re-pick the nodes of t[a..a+w-1] (cyclic, w <= m - 1) for the cheapest walk between

@@ -6,12 +6,12 @@ it stalls. Anytime with a time limit; deterministic for a seed and a generation 
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import threading
 import time
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -29,7 +29,7 @@ from gtsp_solver.local_search import (
 __all__ = ["SolveResult", "SolverConfig", "solve", "warm_up"]
 
 
-@dataclass(frozen=True)
+@dataclasses.dataclass(frozen=True)
 class SolverConfig:
     """Memetic parameters; ``time_limit_s`` and ``max_generations`` bound the run.
 
@@ -120,7 +120,7 @@ class SolverConfig:
             raise ValueError(f"max_generations must be >= 0, got {self.max_generations}")
 
 
-@dataclass(frozen=True)
+@dataclasses.dataclass(frozen=True)
 class SolveResult:
     """Best tour found, its cost, and when each improvement happened."""
 
@@ -130,7 +130,7 @@ class SolveResult:
     time_to_best_s: float
     generations: int
     restarts: int
-    trace: tuple[tuple[float, float], ...] = field(default_factory=tuple)
+    trace: tuple[tuple[float, float], ...] = dataclasses.field(default_factory=tuple)
 
 
 #: Mean cluster size above which the search starts from a seed tour (see ``solve``).
@@ -150,7 +150,7 @@ _POLISH_RUIN = range(6, 10)
 _POLISH_CHUNK = 4
 
 
-@dataclass
+@dataclasses.dataclass
 class _Model:
     """Arrays the numba kernels work on (start cluster reduced, open tours made closed)."""
 
@@ -164,6 +164,14 @@ class _Model:
     dummy: int
     big: float
     eps: float
+
+    def private(self) -> _Model:
+        """The same model with its own arrays: worker threads that share an array also share
+        its reference count, whose cache line then bounces between the cores (2 workers on
+        150 x 100 viewpoints: 0.42-0.53 ms per local search shared, 0.42 ms private)."""
+        return dataclasses.replace(self, **{f.name: getattr(self, f.name).copy()
+                                            for f in dataclasses.fields(self)
+                                            if isinstance(getattr(self, f.name), np.ndarray)})
 
 
 def _prepare(instance: GtspInstance) -> _Model:
@@ -292,6 +300,10 @@ class _Memetic:
         other.__dict__.update(self.__dict__)
         other.rng = np.random.default_rng((self.config.seed, worker)) if worker else self.rng
         other.worker = worker
+        if worker:
+            other.model = self.model.private()
+            other.order = self.order.copy()
+            other.nbr = self.nbr.copy()
         return other
 
     def cost(self, t: np.ndarray) -> float:
