@@ -86,7 +86,7 @@ def test_ruin_recreate_returns_a_complete_tour() -> None:
     instance, model, _, t = _model(9, 20)
     order = _Memetic(model, SolverConfig()).order
     out = ls.ruin_recreate(model.D, model.X, model.XM, model.zin, t, model.members, model.offsets,
-                           model.cluster_of, order, 3, 6, np.arange(6)[::-1].copy(), 0)
+                           model.cluster_of, order, order[3, :6][::-1].copy(), 0)
     instance.check_tour(out)
 
 
@@ -186,13 +186,13 @@ def test_ruin_recreate_near_the_ruined_clusters_matches_anywhere_when_all_are_ne
     model = _prepare(instance)
     run = _Memetic(model, SolverConfig())
     t = run.random_tour()
-    picks = np.array([2, 0, 3, 1])
+    removed = run.order[5, :4][np.array([2, 0, 3, 1])]
     anywhere = ls.ruin_recreate(model.D, model.X, model.XM, model.zin, t, model.members,
-                                model.offsets, model.cluster_of, run.order, 5, 4, picks, 0)
+                                model.offsets, model.cluster_of, run.order, removed, 0)
     near_all = ls.ruin_recreate(model.D, model.X, model.XM, model.zin, t, model.members,
-                                model.offsets, model.cluster_of, run.order, 5, 4, picks, 13)
+                                model.offsets, model.cluster_of, run.order, removed, 13)
     near_two = ls.ruin_recreate(model.D, model.X, model.XM, model.zin, t, model.members,
-                                model.offsets, model.cluster_of, run.order, 5, 4, picks, 2)
+                                model.offsets, model.cluster_of, run.order, removed, 2)
     assert (near_all == anywhere).all()
     instance.check_tour(np.roll(near_two, -int(np.flatnonzero(near_two == instance.start)[0])))
 

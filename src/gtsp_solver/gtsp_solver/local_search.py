@@ -708,20 +708,16 @@ def local_search(D, X, XM, zin, t, members, offsets, cluster_of, nbr, eps, max_o
 
 
 @njit(cache=True, nogil=True)
-def ruin_recreate(D, X, XM, zin, t, members, offsets, cluster_of, order, seed_cluster, k, picks,  # type: ignore[no-untyped-def]
-                  near):
-    """Remove ``seed_cluster`` and its k - 1 nearest clusters (``order[c]``: clusters by distance
-    from c, c first; k <= m - 2), then reinsert them one by one (in the order of ``picks``, a
-    permutation of 0..k-1) at the cheapest edge with their cheapest node; returns the new tour.
+def ruin_recreate(D, X, XM, zin, t, members, offsets, cluster_of, order, removed, near):  # type: ignore[no-untyped-def]
+    """Remove the clusters ``removed`` (at most m - 2) from the tour, then reinsert them one by
+    one in that order at the cheapest edge with their cheapest node; returns the new tour.
 
     With ``near`` > 0 only the edges beside the ``near`` nearest clusters still in the tour are
-    tried (O(near s) per insertion instead of O(m s) for clusters of s nodes).
+    tried (``order[c]``: clusters by distance from c, c first; O(near s) per insertion instead
+    of O(m s) for clusters of s nodes).
     """
     m = t.size
-    removed = np.empty(k, dtype=np.int64)
-    removed[0] = seed_cluster
-    for r in range(1, k):
-        removed[r] = order[seed_cluster, r]
+    k = removed.size
     gone = np.zeros(offsets.size - 1, dtype=np.bool_)
     for r in range(k):
         gone[removed[r]] = True
@@ -737,7 +733,7 @@ def ruin_recreate(D, X, XM, zin, t, members, offsets, cluster_of, order, seed_cl
     tb = np.empty_like(fa)
     edges = np.empty((2, max(m, 2 * near)), dtype=np.int64)
     for r in range(k):
-        c = removed[picks[r]]
+        c = removed[r]
         nc = 0
         if near <= 0:
             for j in range(n):

@@ -70,7 +70,7 @@ class SolverConfig:
     mutation: str = "ruin"
     co_window: int = 3
     ruin_near: int = 12
-    anneal_fraction: float = 0.7
+    anneal_fraction: float = 0.8
     anneal_temperature: float = 0.04
     anneal_patience: int = 30
     two_opt_repick: bool = True
@@ -385,9 +385,9 @@ class _Memetic:
     def ruin_at(self, p: np.ndarray, seed: int, k: int) -> np.ndarray:
         """Ruin ``seed`` and its k - 1 nearest clusters, recreate them in a random order."""
         mo = self.model
+        removed = self.order[seed, :k][self.rng.permutation(k)]
         return ruin_recreate(mo.D, mo.X, mo.XM, mo.zin, p, mo.members, mo.offsets, mo.cluster_of,
-                             self.order, seed, k, self.rng.permutation(k),
-                             self.config.ruin_near if self.focused else 0)
+                             self.order, removed, self.config.ruin_near if self.focused else 0)
 
     def best_ruin(self, t: np.ndarray, c: float, tries: list[list[tuple[int, int]]]
                   ) -> tuple[np.ndarray, float]:
