@@ -50,8 +50,8 @@ class SolverConfig:
     on its own best (0: one trajectory), before the population takes over from their bests;
     with ``two_opt_repick`` the local search also tries 2-opt moves that re-pick the nodes at
     both ends of the reversed segment, and the last ``polish_fraction`` of the time (with
-    ``max_generations``: until a pass gains nothing; 0: never) sweeps the best tour (see
-    ``_polish``). ``workers`` threads run trajectories and make
+    ``max_generations``: one pass over the clusters; 0: never) sweeps the best tour with
+    regional annealed walks (see ``_polish``). ``workers`` threads run trajectories and make
     children side by side (the kernels release the GIL); each has its own random stream, so a
     generation budget stays deterministic, and ``workers=1`` is the sequential search.
     """
@@ -74,7 +74,7 @@ class SolverConfig:
     anneal_temperature: float = 0.04
     anneal_patience: int = 30
     two_opt_repick: bool = True
-    polish_fraction: float = 0.1
+    polish_fraction: float = 0.2
     workers: int = 1
     max_generations: int | None = None
     target_cost: float | None = None
@@ -142,12 +142,20 @@ _SEARCHES_PER_MEMBER = 40.0
 #: Above this many node pairs, coordinate clusters are ranked by centroid distance.
 _EXACT_PAIRS = 4.0e6
 
-#: Ruin sizes of the polish sweep: on 1 s viewpoint tours (150 x 100) 0.005-0.1% above the
-#: best known, the sweep's gains came from ruins of 7 and 8 clusters.
-_POLISH_RUIN = range(6, 10)
-
-#: Sweep candidates each worker tries per round of the polish.
-_POLISH_CHUNK = 4
+#: The polish's regional walks (see ``_polish``): each starts from the best tour, takes this
+#: many children, all ruined from a seed among the centre's ``_REGION_SIZE`` nearest clusters
+#: with ``_REGION_RUIN`` clusters, and accepts them by the Metropolis rule at
+#: ``_REGION_TEMPERATURE`` mean edges. Offline, from 1 s viewpoint tours (150 x 100) stuck
+#: 0.027% above the best known, sweeps of 2400 such children reached it about half the time;
+#: a walk at 0.02 mean edges never left, and regions of 30 clusters found it half as often.
+#: In 1 s runs (two workers, seeds 0-31, run-to-run noise about 3 runs): with 50 children per
+#: walk, regions of 10 and 15 clusters left 14 and 19 runs at the best known, and 0.05, 0.1
+#: and 0.2 mean edges 20, 19 and 19; 25 children per walk left 21 (seeds 32-63: 15, against 13
+#: with 50).
+_REGION_CHILDREN = 25
+_REGION_SIZE = 15
+_REGION_RUIN = range(3, 16)
+_REGION_TEMPERATURE = 0.1
 
 
 @dataclasses.dataclass
@@ -389,16 +397,28 @@ class _Memetic:
         return ruin_recreate(mo.D, mo.X, mo.XM, mo.zin, p, mo.members, mo.offsets, mo.cluster_of,
                              self.order, removed, self.config.ruin_near if self.focused else 0)
 
-    def best_ruin(self, t: np.ndarray, c: float, tries: list[list[tuple[int, int]]]
-                  ) -> tuple[np.ndarray, float]:
-        """The cheapest polished child of ``t`` by the ruins at (seed, k) of this worker's list
-        in ``tries``, or (t, c)."""
+    def region_walk(self, t: np.ndarray, c: float, centres: np.ndarray, until: float | None
+                    ) -> tuple[np.ndarray, float]:
+        """Best tour of an annealed walk of ``_REGION_CHILDREN`` children from ``t`` whose ruins
+        all start near this worker's centre in ``centres`` (until ``until``), or (t, c)."""
+        if self.worker >= centres.size:
+            return t, c
+        region = self.order[int(centres[self.worker]), :_REGION_SIZE]
+        lo = min(_REGION_RUIN.start, self.m - 2)
+        hi = min(_REGION_RUIN.stop - 1, self.m - 2)
+        temp = _REGION_TEMPERATURE * c / self.m
+        eps = self.model.eps
         best_t, best_c = t, c
-        for seed, k in tries[self.worker]:
-            child = self.improve(self.ruin_at(t, seed, k), t)
-            cost = self.cost(child)
-            if cost < best_c - self.model.eps:
-                best_t, best_c = child, cost
+        for _ in range(_REGION_CHILDREN):
+            if until is not None and time.perf_counter() >= until:
+                break
+            seed = int(region[self.rng.integers(0, region.size)])
+            child = self.improve(self.ruin_at(t, seed, int(self.rng.integers(lo, hi + 1))), t)
+            cc = self.cost(child)
+            if cc < c - eps or self.rng.random() < math.exp(-(cc - c) / temp):
+                t, c = child, cc
+                if c < best_c - eps:
+                    best_t, best_c = t, c
         return best_t, best_c
 
     def select(self, costs: np.ndarray) -> int:
@@ -500,33 +520,31 @@ def _anneal(run: _Memetic, t: np.ndarray | None, t0: float, budget: int | None,
 
 def _polish(workers: _Workers, t: np.ndarray, c: float, until: float | None, target: float,
             t0: float, trace: list[tuple[float, float]]) -> tuple[np.ndarray, float]:
-    """Endgame on the best tour (large clusters): the ruins of ``_POLISH_RUIN`` clusters around
-    every cluster in a random order, each polished, the best of each round taken if it gains.
-    A 1 s run often ends in the right corridor but a few clusters off the best known tour
-    (3 to 8 tour edges differ, at 0.005% to 0.1%), where the anneal's random ruins of up to
-    a quarter of the clusters seldom land: this sweep closes most of those. Until ``until``
-    (a perf_counter time) or ``target``; without ``until`` until a pass gains nothing.
-    Each round gives every worker its own ``_POLISH_CHUNK`` candidates."""
+    """Endgame on the best tour (large clusters): regional annealed walks (``region_walk``)
+    centred on every cluster in a random order, one centre per worker and round, the best of
+    each round taken if it gains. A 1 s run often ends in the right corridor but at a deep
+    local optimum a few clusters off the best known tour (on 150 x 100 viewpoints: 13 clusters
+    re-picked and 8 tour edges changed, 0.027% above), from which no single ruin and local
+    search leads down; a walk that may climb, with its damage kept near one place, does. Until
+    ``until`` (a perf_counter time) or ``target``; without ``until`` one pass over the
+    clusters."""
     run = workers.runs[0]
-    sizes = [k for k in _POLISH_RUIN if k <= run.m - 2]
-    step = _POLISH_CHUNK * len(workers.runs)
-    while sizes:
-        tries = [(int(seed), k) for seed in run.rng.permutation(run.m) for k in sizes]
-        gained = False
-        for at in range(0, len(tries), step):
+    if run.m < 5:
+        return t, c
+    width = len(workers.runs)
+    while True:
+        centres = run.rng.permutation(run.m)
+        for at in range(0, run.m, width):
             if c <= target or (until is not None and time.perf_counter() >= until):
                 return t, c
-            rounds = [tries[at + w * _POLISH_CHUNK:at + (w + 1) * _POLISH_CHUNK]
-                      for w in range(len(workers.runs))]
-            best_t, best_c = min(workers.each(_Memetic.best_ruin, t, c, rounds),
+            best_t, best_c = min(workers.each(_Memetic.region_walk, t, c,
+                                              centres[at:at + width], until),
                                  key=lambda o: o[1])
             if best_c < c - run.model.eps:
                 t, c = best_t, best_c
-                gained = True
                 trace.append((time.perf_counter() - t0, c))
-        if not gained and until is None:
-            break
-    return t, c
+        if until is None:
+            return t, c
 
 
 #: Guards the shared trace when several workers anneal at once.
