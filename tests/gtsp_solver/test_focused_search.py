@@ -37,7 +37,8 @@ def test_focused_search_from_scratch_reaches_a_local_optimum() -> None:
     t = run.random_tour()
     dirty = np.ones(40, dtype=bool)
     opt = focused_local_search(model.D, model.X, model.XM, model.zin, t, model.members,
-                               model.offsets, model.cluster_of, run.nbr, model.eps, 3, dirty, 0, True)
+                               model.offsets, model.cluster_of, run.nbr, model.eps, 3, dirty, 0, True,
+                               model.nearest)
     instance.check_tour(opt)
     assert not dirty.any()
     assert instance.tour_cost(opt) < instance.tour_cost(t)
@@ -51,10 +52,11 @@ def test_focused_search_repairs_a_ruined_tour() -> None:
     model = _prepare(instance)
     run = _Memetic(model, SolverConfig())
     parent = run.improve(run.random_tour())
-    child = run.ruin(parent)
+    child = run.recreate(parent, 3, 8)
     dirty = changed_clusters(child, parent, model.cluster_of, 40)
     out = focused_local_search(model.D, model.X, model.XM, model.zin, child, model.members,
-                               model.offsets, model.cluster_of, run.nbr, model.eps, 3, dirty, 3, True)
+                               model.offsets, model.cluster_of, run.nbr, model.eps, 3, dirty, 3, True,
+                               model.nearest)
     instance.check_tour(out)
     assert instance.tour_cost(out) <= instance.tour_cost(child) + 1e-9
 
@@ -67,7 +69,7 @@ def _searched_from_random(seed: int, radius: int):  # type: ignore[no-untyped-de
     dirty = np.ones(30, dtype=bool)
     opt = focused_local_search(model.D, model.X, model.XM, model.zin, run.random_tour(),
                                model.members, model.offsets, model.cluster_of, run.nbr,
-                               model.eps, 3, dirty, radius, True)
+                               model.eps, 3, dirty, radius, True, model.nearest)
     instance.check_tour(opt)
     return model, run, opt
 

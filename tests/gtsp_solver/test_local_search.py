@@ -86,7 +86,8 @@ def test_ruin_recreate_returns_a_complete_tour() -> None:
     instance, model, _, t = _model(9, 20)
     order = _Memetic(model, SolverConfig()).order
     out = ls.ruin_recreate(model.D, model.X, model.XM, model.zin, t, model.members, model.offsets,
-                           model.cluster_of, order, order[3, :6][::-1].copy(), 0)
+                           model.cluster_of, order, order[3, :6][::-1].copy(), 0,
+                           model.nearest)
     instance.check_tour(out)
 
 
@@ -181,6 +182,53 @@ def test_cheapest_by_coords_is_the_cheapest_detour() -> None:
                                      fa, tb, min(detours) - 1e-9) == (min(detours) - 1e-9, -1)
 
 
+def _open_blobs(seed: int, *, start: bool) -> GtspInstance:
+    """8 clusters of 15 3D points (large enough for the nearest-member cache), an open tour:
+    from a take-off point (edges into it free) or, without one, through a dummy node."""
+    instance = _blobs(seed, 8, 15, 3, start=start)
+    if start:
+        return instance
+    return GtspInstance(clusters=instance.clusters, coords=instance.coords, closed=False)
+
+
+def test_nearest_member_is_a_cached_lower_bound_of_the_nearest_distance() -> None:
+    instance = _open_blobs(2, start=False)
+    model = _prepare(instance)
+    assert model.nearest.shape == (instance.n_nodes, 9) and (model.nearest < 0).all()
+    tmp = np.empty(15, model.XM.dtype)
+    for v, c in ((0, 3), (40, 0), (119, 7)):
+        lo, hi = model.offsets[c], model.offsets[c + 1]
+        exact = min(instance.cost(v, u) for u in instance.clusters[c])
+        got = ls.nearest_member(model.X, model.XM, model.nearest, v, c, lo, hi, tmp)
+        assert exact * (1.0 - 2e-5) <= got <= exact
+        assert model.nearest[v, c] == got
+        model.nearest[v, c] = 123.0
+        assert ls.nearest_member(model.X, model.XM, model.nearest, v, c, lo, hi, tmp) == 123.0
+
+
+@pytest.mark.parametrize("start", [True, False])
+def test_bounded_insertion_finds_what_the_full_scan_finds(start: bool) -> None:
+    """The nearest-member bound only skips edges that cannot beat the best so far, with the
+    free edge into the take-off point and the dummy's zero-cost edges."""
+    instance = _open_blobs(4, start=start)
+    model = _prepare(instance)
+    assert model.nearest.size and (model.zin >= 0 or model.dummy >= 0)
+    rng = np.random.default_rng(0)
+    work = np.empty((3, 15), model.XM.dtype)
+    ends = np.append(np.arange(instance.n_nodes), model.dummy if model.dummy >= 0 else model.zin)
+    for _ in range(200):
+        c = int(rng.integers(0, 8))
+        edges = rng.choice(ends, size=(2, 6))
+        best = float(rng.choice([np.inf, 0.5, 2.0, 5.0]))
+        full = ls.cheapest_insertion(model.D, model.X, model.XM, model.zin, edges, 6,
+                                     model.members, model.offsets[c], model.offsets[c + 1],
+                                     work[0], work[1], best)
+        bounded = ls.bounded_insertion(model.D, model.X, model.XM, model.zin, edges, 6,
+                                       model.members, model.offsets, c, model.nearest, work,
+                                       best)
+        assert bounded == full
+
+
 def test_ruin_recreate_near_the_ruined_clusters_matches_anywhere_when_all_are_near() -> None:
     instance = _blobs(7, 12, 6, 3, start=True)
     model = _prepare(instance)
@@ -188,11 +236,14 @@ def test_ruin_recreate_near_the_ruined_clusters_matches_anywhere_when_all_are_ne
     t = run.random_tour()
     removed = run.order[5, :4][np.array([2, 0, 3, 1])]
     anywhere = ls.ruin_recreate(model.D, model.X, model.XM, model.zin, t, model.members,
-                                model.offsets, model.cluster_of, run.order, removed, 0)
+                                model.offsets, model.cluster_of, run.order, removed, 0,
+                                model.nearest)
     near_all = ls.ruin_recreate(model.D, model.X, model.XM, model.zin, t, model.members,
-                                model.offsets, model.cluster_of, run.order, removed, 13)
+                                model.offsets, model.cluster_of, run.order, removed, 13,
+                                model.nearest)
     near_two = ls.ruin_recreate(model.D, model.X, model.XM, model.zin, t, model.members,
-                                model.offsets, model.cluster_of, run.order, removed, 2)
+                                model.offsets, model.cluster_of, run.order, removed, 2,
+                                model.nearest)
     assert (near_all == anywhere).all()
     instance.check_tour(np.roll(near_two, -int(np.flatnonzero(near_two == instance.start)[0])))
 

@@ -24,12 +24,13 @@ from gtsp_solver.local_search import (
     move_node,
     move_segment,
     repick_bound,
+    ruin_recreate,
     sequence_cost,
     two_opt_repick_delta,
     window_optimize,
 )
 
-__all__ = ["changed_clusters", "focused_local_search"]
+__all__ = ["changed_clusters", "focused_local_search", "ruined_local_search"]
 
 
 @njit(cache=True, nogil=True, _nrt=False)
@@ -122,13 +123,13 @@ def _try_two_opt_repick(D, X, XM, zin, t, p, members, offsets, cluster_of, nbr, 
 
 @njit(cache=True, nogil=True, _nrt=False)
 def _try_insertion(D, X, XM, zin, t, c, members, offsets, cluster_of, nbr, pos, fwd, bwd, eps,  # type: ignore[no-untyped-def]
-                   dirty, buf, work, edges):
+                   dirty, buf, work, edges, nearest):
     """Best move of cluster c (with its best node) next to a neighbour cluster, or its best
     node in place (GK "insertion"); applied if it gains."""
     m = t.size
     i = pos[c]
     best_j, best_v = best_insertion_move(D, X, XM, zin, t, c, i, members, offsets, nbr, pos, eps,
-                                         work, edges)
+                                         work, edges, nearest)
     if best_j == -1:
         return False
     dirty[cluster_of[t[(i - 1) % m]]] = True
@@ -217,12 +218,14 @@ def _window_pass(D, X, XM, zin, t, members, offsets, cluster_of, pos, eps, touch
 
 @njit(cache=True, nogil=True)
 def focused_local_search(D, X, XM, zin, t, members, offsets, cluster_of, nbr, eps, max_or_len,  # type: ignore[no-untyped-def]
-                         dirty, radius, repick):
+                         dirty, radius, repick, nearest):
     """Apply the neighbourhoods around clusters marked in ``dirty`` (don't-look bits, updated
     in place) until none improves, then CO: over the whole tour when ``radius`` is 0, else
     only within ``radius`` positions of the clusters examined since the last CO (O(radius s^2)
     per change instead of O(m s^2)); with ``repick`` a cluster also tries 2-opt moves that
-    re-pick the nodes at both ends of the reversed segment; returns the local optimum."""
+    re-pick the nodes at both ends of the reversed segment; ``nearest`` is the cache of
+    :func:`gtsp_solver.local_search.bounded_insertion` (filled in place); returns the local
+    optimum."""
     t = t.copy()
     m = t.size
     if m < 3:
@@ -250,7 +253,7 @@ def focused_local_search(D, X, XM, zin, t, members, offsets, cluster_of, nbr, ep
                                 dirty, ends):
                     continue
                 if _try_insertion(D, X, XM, zin, t, c, members, offsets, cluster_of, nbr, pos,
-                                  fwd, bwd, eps, dirty, buf, work, edges):
+                                  fwd, bwd, eps, dirty, buf, work, edges, nearest):
                     continue
                 moved = False
                 for length in range(2, max_or_len + 1):
@@ -312,3 +315,17 @@ def changed_clusters(child, parent, cluster_of, n_clusters):  # type: ignore[no-
             dirty[nxt] = True
             dirty[prv] = True
     return dirty
+
+
+@njit(cache=True, nogil=True)
+def ruined_local_search(D, X, XM, zin, parent, members, offsets, cluster_of, order, removed,  # type: ignore[no-untyped-def]
+                        near, nearest, nbr, eps, max_or_len, radius, repick):
+    """:func:`gtsp_solver.local_search.ruin_recreate` of ``removed`` in ``parent``, then
+    :func:`focused_local_search` begun where the child differs from the parent: one call per
+    child. Returns the local optimum and its cost."""
+    child = ruin_recreate(D, X, XM, zin, parent, members, offsets, cluster_of, order, removed,
+                          near, nearest)
+    dirty = changed_clusters(child, parent, cluster_of, offsets.size - 1)
+    out = focused_local_search(D, X, XM, zin, child, members, offsets, cluster_of, nbr, eps,
+                               max_or_len, dirty, radius, repick, nearest)
+    return out, sequence_cost(D, X, zin, out)

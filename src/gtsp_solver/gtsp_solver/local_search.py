@@ -27,11 +27,13 @@ from numba import njit, uint64
 
 __all__ = [
     "best_path",
+    "bounded_insertion",
     "cluster_distances",
     "cluster_optimize",
     "edge_cost",
     "insertion_pass",
     "local_search",
+    "nearest_member",
     "or_opt_pass",
     "repick_bound",
     "sequence_cost",
@@ -363,10 +365,78 @@ def cheapest_insertion(D, X, XM, zin, edges, ne, members, lo, hi, fa, tb, best):
 
 
 @njit(cache=True, nogil=True, _nrt=False)
-def best_insertion_move(D, X, XM, zin, t, c, i, members, offsets, nbr, pos, eps, work, edges):  # type: ignore[no-untyped-def]
+def nearest_member(X, XM, nearest, v, c, lo, hi, tmp):  # type: ignore[no-untyped-def]
+    """Distance from real node v to the nearest node of cluster c (members[lo:hi]), from the
+    cache ``nearest[v, c]`` (negative: not yet known; then scanned in the precision of ``XM``
+    into ``tmp``, shrunk by 1e-5 so that it stays a lower bound of that scan, and stored)."""
+    known = nearest[v, c]
+    if known >= 0.0:
+        return known
+    real = XM.dtype.type
+    size = hi - lo
+    for k in range(size):
+        tmp[k] = 0.0
+    for q in range(XM.shape[0]):
+        xv = real(X[v, q])
+        for k in range(size):
+            e = xv - XM[q, lo + k]
+            tmp[k] += e * e
+    closest = np.inf
+    for k in range(size):
+        closest = min(closest, tmp[k])
+    known = np.sqrt(closest) * (1.0 - 1e-5)
+    nearest[v, c] = known
+    return known
+
+
+@njit(cache=True, nogil=True, _nrt=False)
+def _detour_bound(X, XM, zin, nearest, a, b, c, lo, hi, tmp):  # type: ignore[no-untyped-def]
+    """A lower bound on the walk a -> (a node of cluster c) -> b on coordinates: the distances
+    from a and from b to their nearest nodes of c (:func:`nearest_member`), zero for dummy
+    ends and for the free edge into ``zin``."""
+    n = X.shape[0]
+    bound = 0.0
+    if a < n:
+        bound += nearest_member(X, XM, nearest, a, c, lo, hi, tmp)
+    if b < n and b != zin:
+        bound += nearest_member(X, XM, nearest, b, c, lo, hi, tmp)
+    return bound
+
+
+@njit(cache=True, nogil=True, _nrt=False)
+def bounded_insertion(D, X, XM, zin, edges, ne, members, offsets, c, nearest, work, best):  # type: ignore[no-untyped-def]
+    """:func:`cheapest_insertion` of cluster c; on coordinates with a ``nearest`` cache (see
+    :func:`nearest_member`; 0 x 0: none) an edge whose detour through the nearest nodes of c
+    to its ends cannot beat ``best`` is not scanned (at a local optimum of 150 x 100
+    viewpoints, 93% of the insertion edges). ``work`` is 3 x (largest cluster)."""
+    lo = offsets[c]
+    hi = offsets[c + 1]
+    if D is not None or nearest.shape[0] == 0:
+        return cheapest_insertion(D, X, XM, zin, edges, ne, members, lo, hi, work[0], work[1],
+                                  best)
+    best_h = -1
+    best_v = -1
+    for h in range(ne):
+        a = edges[0, h]
+        b = edges[1, h]
+        if (_detour_bound(X, XM, zin, nearest, a, b, c, lo, hi, work[2])
+                - edge_cost(D, X, zin, a, b) >= best):
+            continue
+        best, v = cheapest_by_coords(D, X, XM, zin, a, b, members, lo, hi, work[0], work[1],
+                                     best)
+        if v >= 0:
+            best_h = h
+            best_v = v
+    return best, best_h, best_v
+
+
+@njit(cache=True, nogil=True, _nrt=False)
+def best_insertion_move(D, X, XM, zin, t, c, i, members, offsets, nbr, pos, eps, work, edges,  # type: ignore[no-untyped-def]
+                        nearest):
     """Best gaining GK insertion of cluster c (at t[i]) with its best node: ``(j, v)`` to put
     node v after t[j], ``(-2, v)`` to re-pick v in place, or ``(-1, -1)``; ``work`` is
-    2 x (largest cluster), ``edges`` 3 x (1 + 2 * neighbours)."""
+    3 x (largest cluster), ``edges`` 3 x (1 + 2 * neighbours), ``nearest`` as for
+    :func:`bounded_insertion`."""
     m = t.size
     p = t[(i - 1) % m]
     x = t[i]
@@ -387,8 +457,8 @@ def best_insertion_move(D, X, XM, zin, t, c, i, members, offsets, nbr, pos, eps,
             edges[1, ne] = t[(j + 1) % m]
             edges[2, ne] = j
             ne += 1
-    _, h, v = cheapest_insertion(D, X, XM, zin, edges, ne, members, offsets[c], offsets[c + 1],
-                                 work[0], work[1], best)
+    _, h, v = bounded_insertion(D, X, XM, zin, edges, ne, members, offsets, c, nearest, work,
+                                best)
     if h < 0:
         return -1, -1
     return edges[2, h], v
@@ -421,13 +491,14 @@ def insertion_pass(D, X, XM, zin, t, members, offsets, cluster_of, nbr, eps):  #
     improved = False
     buf = np.empty(m, dtype=t.dtype)
     pos = np.empty(cluster_of.max() + 2, dtype=np.int64)
-    work = np.empty((2, np.diff(offsets).max()), XM.dtype)
+    work = np.empty((3, np.diff(offsets).max()), XM.dtype)
     edges = np.empty((3, 1 + 2 * nbr.shape[1]), dtype=np.int64)
+    no_cache = np.empty((0, 0), XM.dtype)
     _positions(t, cluster_of, pos)
     for c in range(offsets.size - 1):
         i = pos[c]
         best_j, best_v = best_insertion_move(D, X, XM, zin, t, c, i, members, offsets, nbr, pos,
-                                             eps, work, edges)
+                                             eps, work, edges, no_cache)
         if best_j == -1:
             continue
         improved = True
@@ -708,13 +779,15 @@ def local_search(D, X, XM, zin, t, members, offsets, cluster_of, nbr, eps, max_o
 
 
 @njit(cache=True, nogil=True)
-def ruin_recreate(D, X, XM, zin, t, members, offsets, cluster_of, order, removed, near):  # type: ignore[no-untyped-def]
+def ruin_recreate(D, X, XM, zin, t, members, offsets, cluster_of, order, removed, near,  # type: ignore[no-untyped-def]
+                  nearest):
     """Remove the clusters ``removed`` (at most m - 2) from the tour, then reinsert them one by
     one in that order at the cheapest edge with their cheapest node; returns the new tour.
 
     With ``near`` > 0 only the edges beside the ``near`` nearest clusters still in the tour are
     tried (``order[c]``: clusters by distance from c, c first; O(near s) per insertion instead
-    of O(m s) for clusters of s nodes).
+    of O(m s) for clusters of s nodes), nearest first so that the bound of
+    :func:`bounded_insertion` (cache ``nearest``) skips most of the others.
     """
     m = t.size
     k = removed.size
@@ -729,8 +802,7 @@ def ruin_recreate(D, X, XM, zin, t, members, offsets, cluster_of, order, removed
             cur[n] = t[s]
             where[cluster_of[t[s]]] = n
             n += 1
-    fa = np.empty(np.diff(offsets).max(), XM.dtype)
-    tb = np.empty_like(fa)
+    work = np.empty((3, np.diff(offsets).max()), XM.dtype)
     edges = np.empty((2, max(m, 2 * near)), dtype=np.int64)
     for r in range(k):
         c = removed[r]
@@ -753,8 +825,8 @@ def ruin_recreate(D, X, XM, zin, t, members, offsets, cluster_of, order, removed
             j = edges[0, h]
             edges[0, h] = cur[j]
             edges[1, h] = cur[(j + 1) % n]
-        _, h, best_v = cheapest_insertion(D, X, XM, zin, edges, nc, members, offsets[c],
-                                          offsets[c + 1], fa, tb, np.inf)
+        _, h, best_v = bounded_insertion(D, X, XM, zin, edges, nc, members, offsets, c, nearest,
+                                         work, np.inf)
         if h < 0:
             best_j = 0
             best_v = members[offsets[c]]

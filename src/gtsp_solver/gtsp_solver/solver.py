@@ -17,7 +17,11 @@ import numpy as np
 
 from gtsp_solver.construction import insertion_tour
 from gtsp_solver.errors import InfeasibleError
-from gtsp_solver.focused_search import changed_clusters, focused_local_search
+from gtsp_solver.focused_search import (
+    changed_clusters,
+    focused_local_search,
+    ruined_local_search,
+)
 from gtsp_solver.instance import GtspInstance, Tour
 from gtsp_solver.local_search import (
     cluster_distances,
@@ -139,6 +143,9 @@ _SEED_CLUSTER_SIZE = 10
 #: A population the time limit affords on large clusters: this many local searches per member.
 _SEARCHES_PER_MEMBER = 40.0
 
+#: Largest node-to-cluster distance cache (entries, float32 each) a model keeps per worker.
+_NEAREST_ENTRIES = 16_000_000
+
 #: Above this many node pairs, coordinate clusters are ranked by centroid distance.
 _EXACT_PAIRS = 4.0e6
 
@@ -172,6 +179,7 @@ class _Model:
     dummy: int
     big: float
     eps: float
+    nearest: np.ndarray
 
     def private(self) -> _Model:
         """The same model with its own arrays: worker threads that share an array also share
@@ -229,10 +237,14 @@ def _prepare(instance: GtspInstance) -> _Model:
         cluster_of[c] = k
     eps = 0.5 if instance.integral else 1e-9 * max(scale, 1e-300)
     X = np.ascontiguousarray(X)
-    return _Model(D=None if D is None else np.ascontiguousarray(D), X=X,
-                  XM=_member_coords(X, members), zin=zin,
+    XM = _member_coords(X, members)
+    # the insertion bound's cache of node-to-cluster distances (coordinates, large clusters)
+    cache = D is None and members.size > _SEED_CLUSTER_SIZE * len(clusters)
+    cache = cache and X.shape[0] * len(clusters) <= _NEAREST_ENTRIES
+    nearest = np.full((X.shape[0], len(clusters)) if cache else (0, 0), -1.0, dtype=XM.dtype)
+    return _Model(D=None if D is None else np.ascontiguousarray(D), X=X, XM=XM, zin=zin,
                   members=members, offsets=offsets, cluster_of=cluster_of, dummy=dummy, big=big,
-                  eps=eps)
+                  eps=eps, nearest=nearest)
 
 
 def _member_coords(X: np.ndarray, members: np.ndarray) -> np.ndarray:
@@ -328,7 +340,8 @@ class _Memetic:
                 dirty &= changed_clusters(t, parent, mo.cluster_of, self.m)
             return focused_local_search(mo.D, mo.X, mo.XM, mo.zin, t, mo.members, mo.offsets,
                                         mo.cluster_of, self.nbr, mo.eps, self.or_opt_len, dirty,
-                                        self.config.co_window, self.config.two_opt_repick)
+                                        self.config.co_window, self.config.two_opt_repick,
+                                        mo.nearest)
         return local_search(mo.D, mo.X, mo.XM, mo.zin, t, mo.members, mo.offsets, mo.cluster_of,
                             self.nbr, mo.eps, self.config.max_or_opt_len)
 
@@ -382,20 +395,40 @@ class _Memetic:
         child[k] = mo.members[int(self.rng.integers(mo.offsets[c], mo.offsets[c + 1]))]
         return child
 
-    def ruin(self, p: np.ndarray) -> np.ndarray:
-        """Ruin and recreate the nearest 3..max(4, ruin_fraction * m) clusters of a random one."""
+    def ruin(self, p: np.ndarray) -> tuple[np.ndarray, float]:
+        """A polished child of ``p`` by :meth:`ruined` at a random cluster with
+        3..max(4, ruin_fraction * m) clusters (a polished segment mutant when m < 5), and its
+        cost."""
         if self.m < 5:
-            return self.mutate(p)
+            child = self.improve(self.mutate(p), p)
+            return child, self.cost(child)
         hi = max(4, int(self.config.ruin_fraction * self.m))
         k = min(int(self.rng.integers(3, hi + 1)), self.m - 2)
-        return self.ruin_at(p, int(self.rng.integers(0, self.m)), k)
+        return self.ruined(p, int(self.rng.integers(0, self.m)), k)
 
-    def ruin_at(self, p: np.ndarray, seed: int, k: int) -> np.ndarray:
-        """Ruin ``seed`` and its k - 1 nearest clusters, recreate them in a random order."""
+    def recreate(self, p: np.ndarray, seed: int, k: int) -> np.ndarray:
+        """``p`` with ``seed`` and its k - 1 nearest clusters ruined, recreated in a random
+        order."""
         mo = self.model
         removed = self.order[seed, :k][self.rng.permutation(k)]
         return ruin_recreate(mo.D, mo.X, mo.XM, mo.zin, p, mo.members, mo.offsets, mo.cluster_of,
-                             self.order, removed, self.config.ruin_near if self.focused else 0)
+                             self.order, removed, self.config.ruin_near if self.focused else 0,
+                             mo.nearest)
+
+    def ruined(self, p: np.ndarray, seed: int, k: int) -> tuple[np.ndarray, float]:
+        """The local optimum from :meth:`recreate`, searched where it differs from ``p``, and its
+        cost; with ``focused`` in one kernel call, so that worker threads take the GIL once per
+        child (per step they lost a quarter of the children of two separate processes)."""
+        if not self.focused:
+            child = self.improve(self.recreate(p, seed, k), p)
+            return child, self.cost(child)
+        mo = self.model
+        removed = self.order[seed, :k][self.rng.permutation(k)]
+        child, cost = ruined_local_search(
+            mo.D, mo.X, mo.XM, mo.zin, p, mo.members, mo.offsets, mo.cluster_of, self.order,
+            removed, self.config.ruin_near, mo.nearest, self.nbr, mo.eps, self.or_opt_len,
+            self.config.co_window, self.config.two_opt_repick)
+        return child, float(cost)
 
     def region_walk(self, t: np.ndarray, c: float, centres: np.ndarray, until: float | None
                     ) -> tuple[np.ndarray, float]:
@@ -413,8 +446,7 @@ class _Memetic:
             if until is not None and time.perf_counter() >= until:
                 break
             seed = int(region[self.rng.integers(0, region.size)])
-            child = self.improve(self.ruin_at(t, seed, int(self.rng.integers(lo, hi + 1))), t)
-            cc = self.cost(child)
+            child, cc = self.ruined(t, seed, int(self.rng.integers(lo, hi + 1)))
             if cc < c - eps or self.rng.random() < math.exp(-(cc - c) / temp):
                 t, c = child, cc
                 if c < best_c - eps:
@@ -433,8 +465,9 @@ class _Memetic:
             child = self.improve(self.crossover(pop[a], pop[b]), pop[a], pop[b])
         else:
             parent = pop[self.select(costs)]
-            child = self.ruin(parent) if self.config.mutation == "ruin" else self.mutate(parent)
-            child = self.improve(child, parent)
+            if self.config.mutation == "ruin":
+                return self.ruin(parent)
+            child = self.improve(self.mutate(parent), parent)
         return child, self.cost(child)
 
 
@@ -501,8 +534,7 @@ def _anneal(run: _Memetic, t: np.ndarray | None, t0: float, budget: int | None,
             own_t, own_c = t, c
             idle = 0
         else:
-            child = run.improve(run.ruin(t), t)
-            cc = run.cost(child)
+            child, cc = run.ruin(t)
             done += 1
             idle += 1
             temp = temp0 * 0.01 ** frac
@@ -637,7 +669,7 @@ def _search(instance: GtspInstance, model: _Model, workers: _Workers, t0: float)
 
     def member(r: _Memetic, parent: np.ndarray) -> np.ndarray:
         if grow_from_seed and restarts == 0:
-            return r.improve(r.ruin(parent), parent)
+            return r.ruin(parent)[0]
         return r.improve(r.random_tour())
 
     while not out_of_budget():
