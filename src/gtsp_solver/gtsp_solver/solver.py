@@ -430,13 +430,11 @@ class _Memetic:
             self.config.co_window, self.config.two_opt_repick)
         return child, float(cost)
 
-    def region_walk(self, t: np.ndarray, c: float, centres: np.ndarray, until: float | None
+    def region_walk(self, t: np.ndarray, c: float, centre: int, until: float | None
                     ) -> tuple[np.ndarray, float]:
         """Best tour of an annealed walk of ``_REGION_CHILDREN`` children from ``t`` whose ruins
-        all start near this worker's centre in ``centres`` (until ``until``), or (t, c)."""
-        if self.worker >= centres.size:
-            return t, c
-        region = self.order[int(centres[self.worker]), :_REGION_SIZE]
+        all start near cluster ``centre`` (until ``until``), or (t, c)."""
+        region = self.order[centre, :_REGION_SIZE]
         lo = min(_REGION_RUIN.start, self.m - 2)
         hi = min(_REGION_RUIN.stop - 1, self.m - 2)
         temp = _REGION_TEMPERATURE * c / self.m
@@ -550,33 +548,60 @@ def _anneal(run: _Memetic, t: np.ndarray | None, t0: float, budget: int | None,
                 trace.append((time.perf_counter() - t0, best_c))
 
 
+def _walk_in_round(run: _Memetic, t: np.ndarray, c: float, group: np.ndarray
+                   ) -> tuple[np.ndarray, float]:
+    """The walk of ``run`` at its worker's centre of ``group``, or (t, c) if it has none."""
+    if run.worker >= group.size:
+        return t, c
+    return run.region_walk(t, c, int(group[run.worker]), None)
+
+
 def _polish(workers: _Workers, t: np.ndarray, c: float, until: float | None, target: float,
             t0: float, trace: list[tuple[float, float]]) -> tuple[np.ndarray, float]:
     """Endgame on the best tour (large clusters): regional annealed walks (``region_walk``)
-    centred on every cluster in a random order, one centre per worker and round, the best of
-    each round taken if it gains. A 1 s run often ends in the right corridor but at a deep
-    local optimum a few clusters off the best known tour (on 150 x 100 viewpoints: 13 clusters
-    re-picked and 8 tour edges changed, 0.027% above), from which no single ruin and local
-    search leads down; a walk that may climb, with its damage kept near one place, does. Until
-    ``until`` (a perf_counter time) or ``target``; without ``until`` one pass over the
-    clusters."""
+    centred on the clusters in a random order, each from the best tour so far, taken if it
+    gains. A 1 s run often ends in the right corridor but at a deep local optimum a few
+    clusters off the best known tour (on 150 x 100 viewpoints: 13 clusters re-picked and 8
+    tour edges changed, 0.027% above), from which no single ruin and local search leads down;
+    a walk that may climb, with its damage kept near one place, does. Until ``until`` (a
+    perf_counter time) or ``target``, each worker walking on its own and sharing the best
+    tour; without ``until`` one pass over the clusters in rounds of one walk per worker, so
+    that a generation budget stays deterministic."""
     run = workers.runs[0]
     if run.m < 5:
         return t, c
-    width = len(workers.runs)
-    while True:
+    eps = run.model.eps
+    if until is None:
+        width = len(workers.runs)
         centres = run.rng.permutation(run.m)
         for at in range(0, run.m, width):
-            if c <= target or (until is not None and time.perf_counter() >= until):
-                return t, c
-            best_t, best_c = min(workers.each(_Memetic.region_walk, t, c,
-                                              centres[at:at + width], until),
-                                 key=lambda o: o[1])
-            if best_c < c - run.model.eps:
+            group = centres[at:at + width]
+            best_t, best_c = min(workers.each(_walk_in_round, t, c, group), key=lambda o: o[1])
+            if best_c < c - eps:
                 t, c = best_t, best_c
                 trace.append((time.perf_counter() - t0, c))
-        if until is None:
-            return t, c
+            if c <= target:
+                break
+        return t, c
+    best = [t, c]
+    lock = threading.Lock()
+
+    def walk(r: _Memetic) -> None:
+        # rounds in lockstep left a worker idle for a fifth of the sweep (walks differ in time)
+        while True:
+            for centre in r.rng.permutation(r.m):
+                with lock:
+                    start_t, start_c = best
+                if start_c <= target or time.perf_counter() >= until:
+                    return
+                walked_t, walked_c = r.region_walk(start_t, start_c, int(centre), until)
+                with lock:
+                    if walked_c < best[1] - eps:
+                        best[:] = [walked_t, walked_c]
+                        trace.append((time.perf_counter() - t0, walked_c))
+
+    workers.each(walk)
+    return best[0], best[1]
 
 
 #: Guards the shared trace when several workers anneal at once.
