@@ -5,6 +5,7 @@ from __future__ import annotations
 import itertools
 import math
 import time
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -12,7 +13,16 @@ import pytest
 from gtsp_solver.errors import InfeasibleError
 from gtsp_solver.instance import GtspInstance
 from gtsp_solver.local_search import cluster_optimize
-from gtsp_solver.solver import SolverConfig, _anneal, _finish, _Memetic, _prepare, solve
+from gtsp_solver.solver import (
+    SolverConfig,
+    _anneal,
+    _finish,
+    _Memetic,
+    _polish,
+    _prepare,
+    _Workers,
+    solve,
+)
 from gtsp_solver.tsplib import read_gtsp
 
 from .conftest import random_instance
@@ -179,6 +189,31 @@ def test_annealed_phase_alone_leaves_a_local_optimum_for_the_optimum(seed: int) 
     assert best_c == pytest.approx(run.cost(best_t))
     assert best_c == pytest.approx(optimum)
     assert trace[-1][1] == best_c
+
+
+@pytest.mark.parametrize("seed", [0, 11, 14])
+def test_timed_polish_on_two_workers_walks_a_local_optimum_down_to_the_optimum(seed: int) -> None:
+    """Under a time limit the polish workers walk on their own and share the best tour: from
+    a first local optimum above the optimum they reach it (and stop there, at the target)."""
+    instance = _large_cluster_instance(seed, m=8)
+    optimum = _optimum_by_co(instance)
+    run = _Memetic(_prepare(instance), SolverConfig(seed=2, workers=2))
+    run.focused = True
+    t = run.improve(run.seed_tour())
+    c = run.cost(t)
+    assert c > optimum + 1e-9
+    trace: list[tuple[float, float]] = []
+    t0 = time.perf_counter()
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        workers = _Workers(run, pool)
+        for r in workers.runs:
+            r.focused = True
+        best_t, best_c = _polish(workers, t, c, t0 + 5.0, optimum + 1e-9, t0, trace)
+    instance.check_tour(best_t.tolist())
+    assert best_c == pytest.approx(run.cost(best_t))
+    assert best_c == pytest.approx(optimum)
+    costs = [cost for _, cost in trace]
+    assert costs == sorted(costs, reverse=True) and costs[-1] == best_c
 
 
 def test_annealed_phase_is_deterministic_for_a_seed() -> None:
