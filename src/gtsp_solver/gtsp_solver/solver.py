@@ -55,7 +55,10 @@ class SolverConfig:
     with ``two_opt_repick`` the local search also tries 2-opt moves that re-pick the nodes at
     both ends of the reversed segment, and the last ``polish_fraction`` of the time (with
     ``max_generations``: one pass over the clusters; 0: never) sweeps the best tour with
-    regional annealed walks (see ``_polish``). ``workers`` threads run trajectories and make
+    regional annealed walks (see ``_polish``); with the defaults a time limit leaves the
+    population nothing between the two (on 150 x 100 viewpoints at 1 s, 0.1 of population and
+    0.1 of polish left 15 of 32 runs at the best known, 0.2 of polish 19). ``workers`` threads
+    run trajectories and make
     children side by side (the kernels release the GIL); each has its own random stream, so a
     generation budget stays deterministic, and ``workers=1`` is the sequential search.
     """
