@@ -413,10 +413,13 @@ class _Memetic:
         """``p`` with ``seed`` and its k - 1 nearest clusters ruined, recreated in a random
         order."""
         mo = self.model
-        removed = self.order[seed, :k][self.rng.permutation(k)]
         return ruin_recreate(mo.D, mo.X, mo.XM, mo.zin, p, mo.members, mo.offsets, mo.cluster_of,
-                             self.order, removed, self.config.ruin_near if self.focused else 0,
-                             mo.nearest)
+                             self.order, self._removed(seed, k),
+                             self.config.ruin_near if self.focused else 0, mo.nearest)
+
+    def _removed(self, seed: int, k: int) -> np.ndarray:
+        """``seed`` and its k - 1 nearest clusters, in a random order (of their reinsertion)."""
+        return self.order[seed, :k][self.rng.permutation(k)]
 
     def ruined(self, p: np.ndarray, seed: int, k: int) -> tuple[np.ndarray, float]:
         """The local optimum from :meth:`recreate`, searched where it differs from ``p``, and its
@@ -426,10 +429,9 @@ class _Memetic:
             child = self.improve(self.recreate(p, seed, k), p)
             return child, self.cost(child)
         mo = self.model
-        removed = self.order[seed, :k][self.rng.permutation(k)]
         child, cost = ruined_local_search(
             mo.D, mo.X, mo.XM, mo.zin, p, mo.members, mo.offsets, mo.cluster_of, self.order,
-            removed, self.config.ruin_near, mo.nearest, self.nbr, mo.eps, self.or_opt_len,
+            self._removed(seed, k), self.config.ruin_near, mo.nearest, self.nbr, mo.eps, self.or_opt_len,
             self.config.co_window, self.config.two_opt_repick)
         return child, float(cost)
 
