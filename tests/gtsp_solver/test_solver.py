@@ -139,7 +139,8 @@ def test_reaches_best_known_on_gtsplib_40d198(gtsplib: Path) -> None:
                                    {"mutation": "flip"}, {"ruin_fraction": 0.0},
                                    {"co_window": -1}, {"ruin_near": -1},
                                    {"anneal_fraction": 1.0}, {"anneal_temperature": 0.0},
-                                   {"polish_fraction": 1.0}, {"workers": 0}])
+                                   {"polish_fraction": 1.0}, {"workers": 0},
+                                   {"lineage_patience": -1}])
 def test_config_rejects_bad_values(field: dict[str, object]) -> None:
     with pytest.raises(ValueError, match=next(iter(field))):
         SolverConfig(**field)  # type: ignore[arg-type]
@@ -343,6 +344,36 @@ def test_restarted_trajectories_are_deterministic_and_their_best_is_kept() -> No
         assert best_c == pytest.approx(min(c for _, c in ended))
         assert all(c == pytest.approx(run.cost(e)) for e, c in ended)
     assert ends[0] == ends[1]
+
+
+@pytest.mark.parametrize("lineage_patience", [0, 2])
+def test_a_stalled_lineage_starts_again_from_insertion_tours(lineage_patience: int) -> None:
+    """Without lineages every restart after the second crosses over the best trajectory;
+    with them, trajectories that stop gaining on the lineage's best begin a new one from
+    fresh insertion tours, and the run's best is still the best trajectory's."""
+    instance = _large_cluster_instance(13, m=10)
+    run = _Memetic(_prepare(instance), SolverConfig(seed=4, anneal_patience=3,
+                                                    lineage_patience=lineage_patience))
+    run.focused = True
+    fresh = []
+    seed_tour = run.seed_tour
+
+    def counted() -> np.ndarray:
+        fresh.append(1)
+        return seed_tour()
+
+    run.seed_tour = counted  # type: ignore[method-assign]
+    best_t, best_c, ended = _anneal(run, run.improve(seed_tour()), time.perf_counter(), 200,
+                                    -math.inf, [])
+    instance.check_tour(best_t.tolist())
+    assert best_c == pytest.approx(min(c for _, c in ended))
+    if lineage_patience:
+        # each lineage lasts at least 1 + lineage_patience trajectories and begins with two
+        # fresh ones
+        assert len(fresh) >= 3
+        assert len(fresh) <= 2 * len(ended) // (1 + lineage_patience) + 1
+    else:
+        assert len(fresh) == 1
 
 
 def test_polish_sweep_improves_a_short_run_deterministically() -> None:

@@ -51,7 +51,9 @@ class SolverConfig:
     there the first ``anneal_fraction`` of the run (with ``max_generations``: that fraction of
     its ``population_size`` children) follows annealed trajectories (``anneal_temperature``
     mean edges, see ``_anneal``), each ended after ``anneal_patience`` children without gain
-    on its own best (0: one trajectory), before the population takes over from their bests;
+    on its own best (0: one trajectory), and the restarts that cross the trajectories over
+    begin anew after ``lineage_patience`` of them without gain (0: never), before the
+    population takes over from their bests;
     with ``two_opt_repick`` the local search also tries 2-opt moves that re-pick the nodes at
     both ends of the reversed segment, and the last ``polish_fraction`` of the time (with
     ``max_generations``: one pass over the clusters; 0: never) sweeps the best tour with
@@ -80,6 +82,7 @@ class SolverConfig:
     anneal_fraction: float = 0.8
     anneal_temperature: float = 0.04
     anneal_patience: int = 30
+    lineage_patience: int = 6
     two_opt_repick: bool = True
     polish_fraction: float = 0.2
     workers: int = 1
@@ -119,6 +122,8 @@ class SolverConfig:
                              f"{self.anneal_temperature}")
         if self.anneal_patience < 0:
             raise ValueError(f"anneal_patience must be >= 0, got {self.anneal_patience}")
+        if self.lineage_patience < 0:
+            raise ValueError(f"lineage_patience must be >= 0, got {self.lineage_patience}")
         if not 0.0 <= self.polish_fraction < 1.0:
             raise ValueError(f"polish_fraction must be in [0, 1), got {self.polish_fraction}")
         if self.workers < 1:
@@ -500,9 +505,15 @@ def _anneal(run: _Memetic, t: np.ndarray | None, t0: float, budget: int | None,
     A trajectory whose best has not improved for ``anneal_patience`` children is stuck in
     its basin (which depends on the start: 1 s runs from 16 starts ended 0.1% to 3.4% above
     the best known tour): it ends, and the next one starts from a new insertion tour, or, once
-    two have ended, from a crossover of the best trajectory's tour with another's. Returns
-    the best tour and cost and each trajectory's best tour and cost (the population seeds);
-    appends the improvements to ``trace``. Without ``t`` it starts from a new insertion tour.
+    two have ended, from a crossover of the best trajectory's tour with another's.
+
+    Those crossovers make a lineage, which soon settles in one basin and then only finds it
+    again: on 100 x 60 viewpoints the trajectories of a 1 s run ended at one tour 0.0345%
+    above the best known, over and over, from the tenth of about 90, in three workers of four.
+    After ``lineage_patience`` trajectories without gain on its best the lineage ends, and a
+    new one starts from insertion tours (0: one lineage). Returns the best tour and cost and
+    each trajectory's best tour and cost (the population seeds); appends the improvements to
+    ``trace``. Without ``t`` it starts from a new insertion tour.
     """
     if t is None:
         t = run.improve(run.seed_tour())
@@ -514,6 +525,9 @@ def _anneal(run: _Memetic, t: np.ndarray | None, t0: float, budget: int | None,
     best_t, best_c = t, c
     own_t, own_c = t, c
     ended: list[tuple[np.ndarray, float]] = []
+    lineage: list[tuple[np.ndarray, float]] = []
+    lineage_c = math.inf
+    stale = 0
     idle = 0
     done = 0
     while True:
@@ -526,8 +540,15 @@ def _anneal(run: _Memetic, t: np.ndarray | None, t0: float, budget: int | None,
             return best_t, best_c, ended
         if cfg.anneal_patience and idle >= cfg.anneal_patience:
             ended.append((own_t, own_c))
-            if len(ended) >= 2:
-                ranked = sorted(ended, key=lambda e: e[1])
+            lineage.append((own_t, own_c))
+            if own_c < lineage_c - eps:
+                lineage_c, stale = own_c, 0
+            else:
+                stale += 1
+            if cfg.lineage_patience and stale >= cfg.lineage_patience:
+                lineage, lineage_c, stale = [], math.inf, 0
+            if len(lineage) >= 2:
+                ranked = sorted(lineage, key=lambda e: e[1])
                 a = ranked[0][0]
                 b = ranked[int(run.rng.integers(1, len(ranked)))][0]
                 t = run.improve(run.crossover(a, b), a, b)
