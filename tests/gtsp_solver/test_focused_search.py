@@ -3,7 +3,11 @@
 from __future__ import annotations
 
 import numpy as np
-from gtsp_solver.focused_search import changed_clusters, focused_local_search
+from gtsp_solver.focused_search import (
+    changed_clusters,
+    focused_local_search,
+    swapped_local_search,
+)
 from gtsp_solver.instance import GtspInstance
 from gtsp_solver.solver import SolverConfig, _Memetic, _prepare
 
@@ -101,3 +105,32 @@ def test_focused_search_with_repick_leaves_no_gaining_repick_move() -> None:
                                           model.members, model.offsets, model.cluster_of,
                                           run.nbr, pos.copy(), fwd.copy(), bwd.copy(), model.eps,
                                           dirty.copy(), ends, work, edges)
+
+
+def test_swap_kick_exchanges_two_clusters_and_searches_again() -> None:
+    """Neighbours, clusters two apart, far apart and across the tour's end: each kick returns
+    a valid tour, no dearer than the bare exchange, with its true cost, at a local optimum;
+    the order of the pair does not matter."""
+    instance = blobs(6, 30, 12)
+    model = _prepare(instance)
+    run = _Memetic(model, SolverConfig())
+    parent = run.improve(run.random_tour())
+    clusters = model.cluster_of[parent]
+    for i, j in ((4, 5), (4, 6), (3, 20), (0, 29), (1, 28)):
+        a, b = int(clusters[i]), int(clusters[j])
+        bare = parent.copy()
+        bare[[i, j]] = bare[[j, i]]
+        out, cost = swapped_local_search(model.D, model.X, model.XM, model.zin, parent, a, b,
+                                         model.members, model.offsets, model.cluster_of,
+                                         model.nearest, run.nbr, model.eps, 1, 3, True)
+        instance.check_tour(out)
+        assert abs(cost - instance.tour_cost(out)) < 1e-9
+        assert cost <= instance.tour_cost(bare) + 1e-9
+        again = out.copy()
+        assert not ls.two_opt_pass(model.D, model.X, model.zin, again, model.cluster_of,
+                                   run.nbr, model.eps)
+        other, other_cost = swapped_local_search(model.D, model.X, model.XM, model.zin, parent,
+                                                 b, a, model.members, model.offsets,
+                                                 model.cluster_of, model.nearest, run.nbr,
+                                                 model.eps, 1, 3, True)
+        assert other.tolist() == out.tolist() and other_cost == cost

@@ -20,6 +20,7 @@ from gtsp_solver.solver import (
     _Memetic,
     _polish,
     _prepare,
+    _swap_sweep,
     _Workers,
     solve,
 )
@@ -344,6 +345,48 @@ def test_restarted_trajectories_are_deterministic_and_their_best_is_kept() -> No
         assert best_c == pytest.approx(min(c for _, c in ended))
         assert all(c == pytest.approx(run.cost(e)) for e, c in ended)
     assert ends[0] == ends[1]
+
+
+@pytest.mark.parametrize(("instance_seed", "run_seed"), [(0, 1), (12, 0), (6, 0)])
+def test_swap_sweep_kicks_a_local_optimum_to_the_optimum(instance_seed: int,
+                                                         run_seed: int) -> None:
+    """The first local optimum is above the optimum, and one pass of swap kicks reaches it:
+    timed with two workers, and in deterministic rounds with one or two."""
+    instance = _large_cluster_instance(instance_seed, m=8)
+    optimum = _optimum_by_co(instance)
+    run = _Memetic(_prepare(instance), SolverConfig(seed=run_seed, workers=2))
+    run.focused = True
+    t = run.improve(run.seed_tour())
+    c = run.cost(t)
+    assert c > optimum + 1e-6
+    assert run.near_pairs().shape[0] == len({frozenset((a, int(b))) for a in range(8)
+                                             for b in run.nbr[a]})
+    ends = []
+    for pool_size in (None, None, 2, 2):
+        trace: list[tuple[float, float]] = []
+        run.rng = np.random.default_rng(run_seed)
+        if pool_size is None:
+            out_t, out_c = _swap_sweep(_Workers(run), t, c, None, -math.inf, 0.0, trace)
+        else:
+            with ThreadPoolExecutor(max_workers=pool_size) as pool:
+                workers = _Workers(run, pool)
+                for r in workers.runs:
+                    r.focused = True
+                out_t, out_c = _swap_sweep(workers, t, c, None, -math.inf, 0.0, trace)
+        instance.check_tour(out_t.tolist())
+        assert out_c == pytest.approx(run.cost(out_t))
+        assert out_c == pytest.approx(optimum)
+        assert trace and trace[-1][1] == out_c
+        ends.append(out_t.tolist())
+    assert ends[0] == ends[1] and ends[2] == ends[3]
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        workers = _Workers(run, pool)
+        for r in workers.runs:
+            r.focused = True
+        timed_t, timed_c = _swap_sweep(workers, t, c, time.perf_counter() + 5.0, -math.inf,
+                                       0.0, [])
+    instance.check_tour(timed_t.tolist())
+    assert timed_c == pytest.approx(optimum)
 
 
 @pytest.mark.parametrize("lineage_patience", [0, 2])

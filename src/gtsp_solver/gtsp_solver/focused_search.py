@@ -6,6 +6,8 @@ but tried only around clusters marked dirty: a child made by ruin and recreate i
 where it differs from its parent, and CO runs only over windows around what changed (a
 shortest path between the window's fixed tour neighbours, exact within the window), which
 makes each local search several times cheaper when CO over clusters of many nodes dominates.
+The kernels that make a child (ruin and recreate, or a swap of two clusters) and search it
+run in one call, so that worker threads take the GIL once per child.
 """
 
 from __future__ import annotations
@@ -30,7 +32,8 @@ from gtsp_solver.local_search import (
     window_optimize,
 )
 
-__all__ = ["changed_clusters", "focused_local_search", "ruined_local_search"]
+__all__ = ["changed_clusters", "focused_local_search", "ruined_local_search",
+           "swapped_local_search"]
 
 
 @njit(cache=True, nogil=True, _nrt=False)
@@ -325,6 +328,48 @@ def ruined_local_search(D, X, XM, zin, parent, members, offsets, cluster_of, ord
     child. Returns the local optimum and its cost."""
     child = ruin_recreate(D, X, XM, zin, parent, members, offsets, cluster_of, order, removed,
                           near, nearest)
+    dirty = changed_clusters(child, parent, cluster_of, offsets.size - 1)
+    out = focused_local_search(D, X, XM, zin, child, members, offsets, cluster_of, nbr, eps,
+                               max_or_len, dirty, radius, repick, nearest)
+    return out, sequence_cost(D, X, zin, out)
+
+
+@njit(cache=True, nogil=True)
+def swapped_local_search(D, X, XM, zin, parent, a, b, members, offsets, cluster_of, nearest,  # type: ignore[no-untyped-def]
+                         nbr, eps, max_or_len, radius, repick):
+    """Clusters ``a`` and ``b`` of ``parent`` exchange places, the nodes within one position of
+    each are re-picked by CO, then :func:`focused_local_search` runs where the child differs
+    from the parent. A swap kick: the local search alone cannot make it, since either half
+    of it loses (the node a cluster keeps from its old place is far from its new
+    neighbours). Returns the local optimum and its cost."""
+    m = parent.size
+    child = parent.copy()
+    i = -1
+    j = -1
+    for k in range(m):
+        c = cluster_of[parent[k]]
+        if c == a:
+            i = k
+        elif c == b:
+            j = k
+    child[i] = parent[j]
+    child[j] = parent[i]
+    if m >= 5:
+        maxsize = np.diff(offsets).max()
+        work = np.empty((3, maxsize), XM.dtype)
+        layers = np.empty((m, maxsize), XM.dtype)
+        path = np.empty(m, dtype=np.int64)
+        lo = min(i, j)
+        hi = max(i, j)
+        if hi - lo <= 3 or m - (hi - lo) <= 3:
+            # the two windows touch: one window over both, the short way round
+            start, w = (lo - 1, hi - lo + 3) if hi - lo <= 3 else (hi - 1, m - (hi - lo) + 3)
+            window_optimize(D, X, XM, zin, child, start % m, min(w, m - 1), members, offsets,
+                            cluster_of, eps, work, layers, path)
+        else:
+            for p in (lo, hi):
+                window_optimize(D, X, XM, zin, child, (p - 1) % m, 3, members, offsets,
+                                cluster_of, eps, work, layers, path)
     dirty = changed_clusters(child, parent, cluster_of, offsets.size - 1)
     out = focused_local_search(D, X, XM, zin, child, members, offsets, cluster_of, nbr, eps,
                                max_or_len, dirty, radius, repick, nearest)

@@ -21,6 +21,7 @@ from gtsp_solver.focused_search import (
     changed_clusters,
     focused_local_search,
     ruined_local_search,
+    swapped_local_search,
 )
 from gtsp_solver.instance import GtspInstance, Tour
 from gtsp_solver.local_search import (
@@ -56,8 +57,8 @@ class SolverConfig:
     population takes over from their bests;
     with ``two_opt_repick`` the local search also tries 2-opt moves that re-pick the nodes at
     both ends of the reversed segment, and the last ``polish_fraction`` of the time (with
-    ``max_generations``: one pass over the clusters; 0: never) sweeps the best tour with
-    regional annealed walks (see ``_polish``); with the defaults a time limit leaves the
+    ``max_generations``: one pass over the clusters; 0: never) kicks the best tour by
+    swapping near clusters, then sweeps it with regional annealed walks (see ``_polish``); with the defaults a time limit leaves the
     population nothing between the two (on 150 x 100 viewpoints at 1 s, 0.1 of population and
     0.1 of polish left 15 of 32 runs at the best known, 0.2 of polish 19). ``workers`` threads
     run trajectories and make
@@ -440,6 +441,24 @@ class _Memetic:
             self.config.co_window, self.config.two_opt_repick)
         return child, float(cost)
 
+    def swapped(self, p: np.ndarray, a: int, b: int) -> tuple[np.ndarray, float]:
+        """The local optimum after clusters ``a`` and ``b`` of ``p`` swap places (see
+        :func:`gtsp_solver.focused_search.swapped_local_search`), and its cost."""
+        mo = self.model
+        child, cost = swapped_local_search(
+            mo.D, mo.X, mo.XM, mo.zin, p, a, b, mo.members, mo.offsets, mo.cluster_of, mo.nearest,
+            self.nbr, mo.eps, self.or_opt_len, self.config.co_window, self.config.two_opt_repick)
+        return child, float(cost)
+
+    def near_pairs(self) -> np.ndarray:
+        """Each unordered pair of a cluster and one of its ``neighbors`` nearest, once, in a
+        random order (rows of two)."""
+        a = np.repeat(np.arange(self.m), self.nbr.shape[1])
+        b = self.nbr.ravel()
+        keys = np.unique(np.minimum(a, b) * self.m + np.maximum(a, b))
+        pairs = np.stack([keys // self.m, keys % self.m], axis=1)
+        return pairs[self.rng.permutation(pairs.shape[0])]
+
     def region_walk(self, t: np.ndarray, c: float, centre: int, until: float | None
                     ) -> tuple[np.ndarray, float]:
         """Best tour of an annealed walk of ``_REGION_CHILDREN`` children from ``t`` whose ruins
@@ -582,14 +601,69 @@ def _walk_in_round(run: _Memetic, t: np.ndarray, c: float, group: np.ndarray
     return run.region_walk(t, c, int(group[run.worker]), None)
 
 
+def _swap_round(run: _Memetic, t: np.ndarray, c: float, group: np.ndarray
+                ) -> tuple[np.ndarray, float]:
+    """The swap kick of ``run``'s worker's pair in ``group``, or (t, c) if it has none."""
+    if run.worker >= group.shape[0]:
+        return t, c
+    return run.swapped(t, int(group[run.worker, 0]), int(group[run.worker, 1]))
+
+
+def _swap_sweep(workers: _Workers, t: np.ndarray, c: float, until: float | None,
+                target: float, t0: float, trace: list[tuple[float, float]]
+                ) -> tuple[np.ndarray, float]:
+    """One pass of swap kicks (``swapped``) over every pair of near clusters, each from the
+    best tour so far, taken if it gains: the first step of the polish. On 150 x 100
+    viewpoints a third of the 1 s runs ended 0.027% above the best known tour, and one of the
+    902 kicks (clusters 16 positions apart) leads there, where regional walks reach it in
+    about one walk of 200; the pass takes 0.16 s of one core. Until ``until`` or ``target``,
+    the workers take the pairs in turn; without ``until`` in rounds of one kick per worker,
+    so that a generation budget stays deterministic."""
+    run = workers.runs[0]
+    eps = run.model.eps
+    pairs = run.near_pairs()
+    if until is None:
+        width = len(workers.runs)
+        for at in range(0, pairs.shape[0], width):
+            group = pairs[at:at + width]
+            best_t, best_c = min(workers.each(_swap_round, t, c, group), key=lambda o: o[1])
+            if best_c < c - eps:
+                t, c = best_t, best_c
+                trace.append((time.perf_counter() - t0, c))
+            if c <= target:
+                break
+        return t, c
+    best = [t, c]
+    taken = [0]
+    lock = threading.Lock()
+
+    def sweep(r: _Memetic) -> None:
+        while True:
+            with lock:
+                at = taken[0]
+                taken[0] += 1
+                start_t, start_c = best
+            if at >= pairs.shape[0] or start_c <= target or time.perf_counter() >= until:
+                return
+            kicked_t, kicked_c = r.swapped(start_t, int(pairs[at, 0]), int(pairs[at, 1]))
+            with lock:
+                if kicked_c < best[1] - eps:
+                    best[:] = [kicked_t, kicked_c]
+                    trace.append((time.perf_counter() - t0, kicked_c))
+
+    workers.each(sweep)
+    return best[0], best[1]
+
+
 def _polish(workers: _Workers, t: np.ndarray, c: float, until: float | None, target: float,
             t0: float, trace: list[tuple[float, float]]) -> tuple[np.ndarray, float]:
-    """Endgame on the best tour (large clusters): regional annealed walks (``region_walk``)
-    centred on the clusters in a random order, each from the best tour so far, taken if it
-    gains. A 1 s run often ends in the right corridor but at a deep local optimum a few
-    clusters off the best known tour (on 150 x 100 viewpoints: 13 clusters re-picked and 8
-    tour edges changed, 0.027% above), from which no single ruin and local search leads down;
-    a walk that may climb, with its damage kept near one place, does. Until ``until`` (a
+    """Endgame on the best tour (large clusters): a pass of swap kicks (``_swap_sweep``),
+    then regional annealed walks (``region_walk``) centred on the clusters in a random order,
+    each from the best tour so far, taken if it gains. A 1 s run often ends in the right
+    corridor but at a deep local optimum a few clusters off the best known tour (on 150 x 100
+    viewpoints: 13 clusters re-picked and 8 tour edges changed, 0.027% above), from which no
+    single ruin and local search leads down; one swap kick does, and so does, more rarely, a
+    walk that may climb, with its damage kept near one place. Until ``until`` (a
     perf_counter time) or ``target``, each worker walking on its own and sharing the best
     tour; without ``until`` one pass over the clusters in rounds of one walk per worker, so
     that a generation budget stays deterministic."""
@@ -597,6 +671,7 @@ def _polish(workers: _Workers, t: np.ndarray, c: float, until: float | None, tar
     if run.m < 5:
         return t, c
     eps = run.model.eps
+    t, c = _swap_sweep(workers, t, c, until, target, t0, trace)
     if until is None:
         width = len(workers.runs)
         centres = run.rng.permutation(run.m)
