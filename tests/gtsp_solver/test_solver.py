@@ -141,7 +141,7 @@ def test_reaches_best_known_on_gtsplib_40d198(gtsplib: Path) -> None:
                                    {"co_window": -1}, {"ruin_near": -1},
                                    {"anneal_fraction": 1.0}, {"anneal_temperature": 0.0},
                                    {"polish_fraction": 1.0}, {"workers": 0},
-                                   {"lineage_patience": -1}])
+                                   {"lineage_patience": -1}, {"swap_fraction": 1.5}])
 def test_config_rejects_bad_values(field: dict[str, object]) -> None:
     with pytest.raises(ValueError, match=next(iter(field))):
         SolverConfig(**field)  # type: ignore[arg-type]

@@ -51,19 +51,20 @@ class SolverConfig:
     ruined cluster is reinserted only beside its ``ruin_near`` nearest clusters (0: anywhere);
     there the first ``anneal_fraction`` of the run (with ``max_generations``: that fraction of
     its ``population_size`` children) follows annealed trajectories (``anneal_temperature``
-    mean edges, see ``_anneal``), each ended after ``anneal_patience`` children without gain
-    on its own best (0: one trajectory), and the restarts that cross the trajectories over
-    begin anew after ``lineage_patience`` of them without gain (0: never), before the
-    population takes over from their bests;
-    with ``two_opt_repick`` the local search also tries 2-opt moves that re-pick the nodes at
-    both ends of the reversed segment, and the last ``polish_fraction`` of the time (with
-    ``max_generations``: one pass over the clusters; 0: never) kicks the best tour by
-    swapping near clusters, then sweeps it with regional annealed walks (see ``_polish``); with the defaults a time limit leaves the
+    mean edges, see ``_anneal``; ``swap_fraction`` of their children are swap kicks of two
+    near clusters, the others ruins), each ended after ``anneal_patience`` children without
+    gain on its own best (0: one trajectory), and the restarts that cross the trajectories
+    over begin anew after ``lineage_patience`` of them without gain (0: never), before the
+    population takes over from their bests; with ``two_opt_repick`` the local search also
+    tries 2-opt moves that re-pick the nodes at both ends of the reversed segment, and the
+    last ``polish_fraction`` of the time (with ``max_generations``: one pass over the
+    clusters; 0: never) kicks the best tour by swapping near clusters, then sweeps it with
+    regional annealed walks (see ``_polish``). With the defaults a time limit leaves the
     population nothing between the two (on 150 x 100 viewpoints at 1 s, 0.1 of population and
     0.1 of polish left 15 of 32 runs at the best known, 0.2 of polish 19). ``workers`` threads
-    run trajectories and make
-    children side by side (the kernels release the GIL); each has its own random stream, so a
-    generation budget stays deterministic, and ``workers=1`` is the sequential search.
+    run trajectories and make children side by side (the kernels release the GIL); each has
+    its own random stream, so a generation budget stays deterministic, and ``workers=1`` is
+    the sequential search.
     """
 
     time_limit_s: float = 10.0
@@ -84,6 +85,7 @@ class SolverConfig:
     anneal_temperature: float = 0.04
     anneal_patience: int = 30
     lineage_patience: int = 6
+    swap_fraction: float = 0.1
     two_opt_repick: bool = True
     polish_fraction: float = 0.2
     workers: int = 1
@@ -123,6 +125,8 @@ class SolverConfig:
                              f"{self.anneal_temperature}")
         if self.anneal_patience < 0:
             raise ValueError(f"anneal_patience must be >= 0, got {self.anneal_patience}")
+        if not 0.0 <= self.swap_fraction <= 1.0:
+            raise ValueError(f"swap_fraction must be in [0, 1], got {self.swap_fraction}")
         if self.lineage_patience < 0:
             raise ValueError(f"lineage_patience must be >= 0, got {self.lineage_patience}")
         if not 0.0 <= self.polish_fraction < 1.0:
@@ -450,6 +454,11 @@ class _Memetic:
             self.nbr, mo.eps, self.or_opt_len, self.config.co_window, self.config.two_opt_repick)
         return child, float(cost)
 
+    def kick(self, p: np.ndarray) -> tuple[np.ndarray, float]:
+        """:meth:`swapped` at a random cluster and one of its ``neighbors`` nearest."""
+        a = int(self.rng.integers(0, self.m))
+        return self.swapped(p, a, int(self.nbr[a, self.rng.integers(0, self.nbr.shape[1])]))
+
     def near_pairs(self) -> np.ndarray:
         """Each unordered pair of a cluster and one of its ``neighbors`` nearest, once, in a
         random order (rows of two)."""
@@ -577,7 +586,8 @@ def _anneal(run: _Memetic, t: np.ndarray | None, t0: float, budget: int | None,
             own_t, own_c = t, c
             idle = 0
         else:
-            child, cc = run.ruin(t)
+            kick = cfg.swap_fraction and run.rng.random() < cfg.swap_fraction
+            child, cc = run.kick(t) if kick else run.ruin(t)
             done += 1
             idle += 1
             temp = temp0 * 0.01 ** frac
