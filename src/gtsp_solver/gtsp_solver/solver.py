@@ -586,7 +586,7 @@ def _anneal(run: _Memetic, t: np.ndarray | None, t0: float, budget: int | None,
             own_t, own_c = t, c
             idle = 0
         else:
-            kick = cfg.swap_fraction and run.rng.random() < cfg.swap_fraction
+            kick = cfg.swap_fraction > 0 and run.rng.random() < cfg.swap_fraction
             child, cc = run.kick(t) if kick else run.ruin(t)
             done += 1
             idle += 1
@@ -625,7 +625,7 @@ def _swap_sweep(workers: _Workers, t: np.ndarray, c: float, until: float | None,
     """One pass of swap kicks (``swapped``) over every pair of near clusters, each from the
     best tour so far, taken if it gains: the first step of the polish. On 150 x 100
     viewpoints a third of the 1 s runs ended 0.027% above the best known tour, and one of the
-    902 kicks (clusters 16 positions apart) leads there, where regional walks reach it in
+    902 kicks (clusters 18 positions apart) leads there, where regional walks reach it in
     about one walk of 200; the pass takes 0.16 s of one core. Until ``until`` or ``target``,
     the workers take the pairs in turn; without ``until`` in rounds of one kick per worker,
     so that a generation budget stays deterministic."""
