@@ -10,8 +10,9 @@ import dataclasses
 import math
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from concurrent.futures import ThreadPoolExecutor
+from typing import Any
 
 import numpy as np
 
@@ -603,20 +604,64 @@ def _anneal(run: _Memetic, t: np.ndarray | None, t0: float, budget: int | None,
                 trace.append((time.perf_counter() - t0, best_c))
 
 
-def _walk_in_round(run: _Memetic, t: np.ndarray, c: float, group: np.ndarray
+#: One step of the polish: (run, tour, cost, item) -> the best tour it found and its cost.
+_Step = Callable[[_Memetic, np.ndarray, float, Any], tuple[np.ndarray, float]]
+
+
+def _step_in_round(run: _Memetic, step: _Step, t: np.ndarray, c: float, group: list
                    ) -> tuple[np.ndarray, float]:
-    """The walk of ``run`` at its worker's centre of ``group``, or (t, c) if it has none."""
-    if run.worker >= group.size:
+    """``step`` at ``run``'s worker's item of ``group``, or (t, c) if it has none."""
+    if run.worker >= len(group):
         return t, c
-    return run.region_walk(t, c, int(group[run.worker]), None)
+    return step(run, t, c, group[run.worker])
 
 
-def _swap_round(run: _Memetic, t: np.ndarray, c: float, group: np.ndarray
-                ) -> tuple[np.ndarray, float]:
-    """The swap kick of ``run``'s worker's pair in ``group``, or (t, c) if it has none."""
-    if run.worker >= group.shape[0]:
-        return t, c
-    return run.swapped(t, int(group[run.worker, 0]), int(group[run.worker, 1]))
+def _in_rounds(workers: _Workers, step: _Step, items: list, t: np.ndarray, c: float,
+               target: float, t0: float, trace: list[tuple[float, float]]
+               ) -> tuple[np.ndarray, float]:
+    """``step`` over ``items`` in rounds of one per worker, each round from the best tour so
+    far and its best taken if it gains, until ``target``: deterministic for a generation
+    budget."""
+    eps = workers.runs[0].model.eps
+    width = len(workers.runs)
+    for at in range(0, len(items), width):
+        best_t, best_c = min(workers.each(_step_in_round, step, t, c, items[at:at + width]),
+                             key=lambda o: o[1])
+        if best_c < c - eps:
+            t, c = best_t, best_c
+            trace.append((time.perf_counter() - t0, c))
+        if c <= target:
+            break
+    return t, c
+
+
+def _side_by_side(workers: _Workers, step: _Step, items_of: Callable[[_Memetic], Iterator],
+                  t: np.ndarray, c: float, until: float, target: float, t0: float,
+                  trace: list[tuple[float, float]]) -> tuple[np.ndarray, float]:
+    """Each worker applies ``step`` to the items ``items_of`` gives it, each from the best tour
+    so far (shared under a lock, which also guards the items), and shares what gains; until
+    ``until`` (a perf_counter time), ``target`` or the end of the items. Rounds in lockstep
+    left a worker idle for a fifth of a sweep of walks, which differ in time."""
+    eps = workers.runs[0].model.eps
+    best = [t, c]
+    lock = threading.Lock()
+
+    def work(r: _Memetic) -> None:
+        items = items_of(r)
+        while True:
+            with lock:
+                item = next(items, None)
+                start_t, start_c = best
+            if item is None or start_c <= target or time.perf_counter() >= until:
+                return
+            out_t, out_c = step(r, start_t, start_c, item)
+            with lock:
+                if out_c < best[1] - eps:
+                    best[:] = [out_t, out_c]
+                    trace.append((time.perf_counter() - t0, out_c))
+
+    workers.each(work)
+    return best[0], best[1]
 
 
 def _swap_sweep(workers: _Workers, t: np.ndarray, c: float, until: float | None,
@@ -629,40 +674,15 @@ def _swap_sweep(workers: _Workers, t: np.ndarray, c: float, until: float | None,
     about one walk of 200; the pass takes 0.16 s of one core. Until ``until`` or ``target``,
     the workers take the pairs in turn; without ``until`` in rounds of one kick per worker,
     so that a generation budget stays deterministic."""
-    run = workers.runs[0]
-    eps = run.model.eps
-    pairs = run.near_pairs()
+    pairs = workers.runs[0].near_pairs().tolist()
+
+    def kick(r: _Memetic, t: np.ndarray, c: float, pair: list[int]) -> tuple[np.ndarray, float]:
+        return r.swapped(t, pair[0], pair[1])
+
     if until is None:
-        width = len(workers.runs)
-        for at in range(0, pairs.shape[0], width):
-            group = pairs[at:at + width]
-            best_t, best_c = min(workers.each(_swap_round, t, c, group), key=lambda o: o[1])
-            if best_c < c - eps:
-                t, c = best_t, best_c
-                trace.append((time.perf_counter() - t0, c))
-            if c <= target:
-                break
-        return t, c
-    best = [t, c]
-    taken = [0]
-    lock = threading.Lock()
-
-    def sweep(r: _Memetic) -> None:
-        while True:
-            with lock:
-                at = taken[0]
-                taken[0] += 1
-                start_t, start_c = best
-            if at >= pairs.shape[0] or start_c <= target or time.perf_counter() >= until:
-                return
-            kicked_t, kicked_c = r.swapped(start_t, int(pairs[at, 0]), int(pairs[at, 1]))
-            with lock:
-                if kicked_c < best[1] - eps:
-                    best[:] = [kicked_t, kicked_c]
-                    trace.append((time.perf_counter() - t0, kicked_c))
-
-    workers.each(sweep)
-    return best[0], best[1]
+        return _in_rounds(workers, kick, pairs, t, c, target, t0, trace)
+    shared = iter(pairs)
+    return _side_by_side(workers, kick, lambda r: shared, t, c, until, target, t0, trace)
 
 
 def _polish(workers: _Workers, t: np.ndarray, c: float, until: float | None, target: float,
@@ -680,39 +700,20 @@ def _polish(workers: _Workers, t: np.ndarray, c: float, until: float | None, tar
     run = workers.runs[0]
     if run.m < 5:
         return t, c
-    eps = run.model.eps
     t, c = _swap_sweep(workers, t, c, until, target, t0, trace)
+
+    def walk(r: _Memetic, t: np.ndarray, c: float, centre: int) -> tuple[np.ndarray, float]:
+        return r.region_walk(t, c, centre, until)
+
     if until is None:
-        width = len(workers.runs)
-        centres = run.rng.permutation(run.m)
-        for at in range(0, run.m, width):
-            group = centres[at:at + width]
-            best_t, best_c = min(workers.each(_walk_in_round, t, c, group), key=lambda o: o[1])
-            if best_c < c - eps:
-                t, c = best_t, best_c
-                trace.append((time.perf_counter() - t0, c))
-            if c <= target:
-                break
-        return t, c
-    best = [t, c]
-    lock = threading.Lock()
+        return _in_rounds(workers, walk, run.rng.permutation(run.m).tolist(), t, c, target, t0,
+                          trace)
 
-    def walk(r: _Memetic) -> None:
-        # rounds in lockstep left a worker idle for a fifth of the sweep (walks differ in time)
+    def centres(r: _Memetic) -> Iterator[int]:
         while True:
-            for centre in r.rng.permutation(r.m):
-                with lock:
-                    start_t, start_c = best
-                if start_c <= target or time.perf_counter() >= until:
-                    return
-                walked_t, walked_c = r.region_walk(start_t, start_c, int(centre), until)
-                with lock:
-                    if walked_c < best[1] - eps:
-                        best[:] = [walked_t, walked_c]
-                        trace.append((time.perf_counter() - t0, walked_c))
+            yield from r.rng.permutation(r.m).tolist()
 
-    workers.each(walk)
-    return best[0], best[1]
+    return _side_by_side(workers, walk, centres, t, c, until, target, t0, trace)
 
 
 #: Guards the shared trace when several workers anneal at once.
