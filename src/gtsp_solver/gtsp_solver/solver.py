@@ -587,8 +587,8 @@ def _anneal(run: _Memetic, t: np.ndarray | None, t0: float, budget: int | None,
             own_t, own_c = t, c
             idle = 0
         else:
-            kick = cfg.swap_fraction > 0 and run.rng.random() < cfg.swap_fraction
-            child, cc = run.kick(t) if kick else run.ruin(t)
+            swap = cfg.swap_fraction > 0 and run.rng.random() < cfg.swap_fraction
+            child, cc = run.kick(t) if swap else run.ruin(t)
             done += 1
             idle += 1
             temp = temp0 * 0.01 ** frac
@@ -676,13 +676,14 @@ def _swap_sweep(workers: _Workers, t: np.ndarray, c: float, until: float | None,
     so that a generation budget stays deterministic."""
     pairs = workers.runs[0].near_pairs().tolist()
 
-    def kick(r: _Memetic, t: np.ndarray, c: float, pair: list[int]) -> tuple[np.ndarray, float]:
+    def swap_pair(r: _Memetic, t: np.ndarray, c: float, pair: list[int]
+                  ) -> tuple[np.ndarray, float]:
         return r.swapped(t, pair[0], pair[1])
 
     if until is None:
-        return _in_rounds(workers, kick, pairs, t, c, target, t0, trace)
+        return _in_rounds(workers, swap_pair, pairs, t, c, target, t0, trace)
     shared = iter(pairs)
-    return _side_by_side(workers, kick, lambda r: shared, t, c, until, target, t0, trace)
+    return _side_by_side(workers, swap_pair, lambda r: shared, t, c, until, target, t0, trace)
 
 
 def _polish(workers: _Workers, t: np.ndarray, c: float, until: float | None, target: float,
