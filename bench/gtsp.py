@@ -71,14 +71,21 @@ def pyvrp_solve(instance: GtspInstance, limit_s: float, seed: int) -> tuple[floa
 
 def viewpoint_instance_like(m: int, size: int, seed: int) -> GtspInstance:
     """m clusters of ``size`` 3D viewpoints (blobs of 0.8 m around hole centres in a
-    30 x 15 x 3 m room) plus a take-off point as the fixed start."""
+    30 x 15 x 3 m room) plus a take-off point as the fixed start; named ``vpMxS``, with
+    ``sSEED`` appended unless ``seed`` is the size's own (M * 1000 + S)."""
     rng = np.random.default_rng(seed)
     centres = rng.random((m, 3)) * np.array([30.0, 15.0, 3.0])
     pos = (centres[:, None, :] + rng.normal(0.0, 0.8, (m, size, 3))).reshape(-1, 3)
     coords = np.vstack([pos, [[0.0, 0.0, 1.0]]])
     clusters = tuple(np.arange(k * size, (k + 1) * size) for k in range(m))
     return GtspInstance(clusters=(*clusters, np.array([m * size])), coords=coords,
-                        start=m * size, name=f"vp{m}x{size}")
+                        start=m * size,
+                        name=f"vp{m}x{size}" + ("" if seed == m * 1000 + size else f"s{seed}"))
+
+
+def viewpoint_seeds(m: int, size: int, count: int) -> list[int]:
+    """Generator seeds of ``count`` instances of one size: the size's own, then 1, 2, ..."""
+    return [m * 1000 + size, *range(1, count)]
 
 
 def time_to_reach(trace: tuple[tuple[float, float], ...], cost: float) -> float | None:
@@ -102,9 +109,10 @@ def run_viewpoints(args: argparse.Namespace) -> int:
           + f"; load average {os.getloadavg()}")
     print(f"{'instance':12s} {'reference':>10s} {'seed':>4s} {'cost':>10s} {'gap%':>7s} "
           f"{'ttb_s':>6s} {'to_ref_s':>8s} {'cpu_s':>6s}")
-    for spec in args.viewpoint_sizes.split(","):
-        m, size = (int(v) for v in spec.split("x"))
-        instance = viewpoint_instance_like(m, size, seed=m * 1000 + size)
+    sizes = [tuple(int(v) for v in spec.split("x")) for spec in args.viewpoint_sizes.split(",")]
+    specs = [(mm, ss, seed) for mm, ss in sizes for seed in viewpoint_seeds(mm, ss, args.instances)]
+    for m, size, instance_seed in specs:
+        instance = viewpoint_instance_like(m, size, seed=instance_seed)
         long_costs = []
         for s in range(args.long_runs):
             long_costs.append(solve(instance, SolverConfig(time_limit_s=args.long_limit,
@@ -125,7 +133,8 @@ def run_viewpoints(args: argparse.Namespace) -> int:
             cpu_s = time.process_time() - cpu0
             gap = 100.0 * (res.cost / ref - 1.0)
             to_ref = time_to_reach(res.trace, ref)
-            rows.append({"instance": instance.name, "m": m, "cluster_size": size, "seed": seed,
+            rows.append({"instance": instance.name, "m": m, "cluster_size": size,
+                         "instance_seed": instance_seed, "seed": seed,
                          "reference": ref, "cost": res.cost, "gap_pct": gap,
                          "time_to_best_s": res.time_to_best_s, "time_to_reference_s": to_ref,
                          "seconds": res.seconds, "cpu_s": cpu_s,
@@ -135,12 +144,16 @@ def run_viewpoints(args: argparse.Namespace) -> int:
                   f"{res.time_to_best_s:6.2f} "
                   f"{'-' if to_ref is None else f'{to_ref:.2f}':>8s} {cpu_s:6.2f}", flush=True)
             write_partial(args.name, args, rows, references)
-    summary = {"limit_s": args.limit, "workers": args.workers, "long_runs": args.long_runs,
+    summary = {"limit_s": args.limit, "workers": args.workers, "instances": args.instances,
+               "long_runs": args.long_runs,
                "long_limit_s": args.long_limit, "reference_from": args.reference_from and Path(args.reference_from).name,
                "mean_gap_pct": statistics.fmean(r["gap_pct"] for r in rows),
                "runs_at_reference": sum(1 for r in rows if r["gap_pct"] <= 1e-9),
-               "runs": len(rows), "cpus": sorted(os.sched_getaffinity(0)),
-               "load_avg_end": os.getloadavg()}
+               "runs": len(rows),
+               "per_instance": {ref["instance"]: _at_reference([r for r in rows
+                                                                if r["instance"] == ref["instance"]])
+                                for ref in references},
+               "cpus": sorted(os.sched_getaffinity(0)), "load_avg_end": os.getloadavg()}
     print(json.dumps(summary, indent=2))
     out = ROOT / "bench" / "results" / f"{args.name}.json"
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -148,6 +161,13 @@ def run_viewpoints(args: argparse.Namespace) -> int:
                               indent=2) + "\n")
     (out.parent / f"{args.name}.partial.json").unlink(missing_ok=True)
     return 0
+
+
+def _at_reference(rows: list[dict]) -> dict:
+    """Runs at the reference, runs, and mean and worst gap of one instance's short runs."""
+    gaps = [r["gap_pct"] for r in rows]
+    return {"runs_at_reference": sum(1 for g in gaps if g <= 1e-9), "runs": len(gaps),
+            "mean_gap_pct": statistics.fmean(gaps), "worst_gap_pct": max(gaps)}
 
 
 def write_partial(name: str, args: argparse.Namespace, rows: list[dict],
@@ -178,6 +198,9 @@ def main() -> int:
                         help="run synthetic viewpoint-sized instances instead of GTSP-LIB")
     parser.add_argument("--viewpoint-sizes", default="30x20,60x50,100x60,150x100",
                         help="MxS list: M clusters of S viewpoints")
+    parser.add_argument("--instances", type=int, default=1,
+                        help="instances per --viewpoint-sizes entry: the size's own generator "
+                             "seed, then seeds 1, 2, ... (default 1)")
     parser.add_argument("--workers", type=int, default=1,
                         help="solver threads of the short --viewpoints runs (default 1)")
     parser.add_argument("--long-runs", type=int, default=10, help="reference runs (default 10)")
