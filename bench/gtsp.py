@@ -147,9 +147,7 @@ def run_viewpoints(args: argparse.Namespace) -> int:
     summary = {"limit_s": args.limit, "workers": args.workers, "instances": args.instances,
                "long_runs": args.long_runs,
                "long_limit_s": args.long_limit, "reference_from": args.reference_from and Path(args.reference_from).name,
-               "mean_gap_pct": statistics.fmean(r["gap_pct"] for r in rows),
-               "runs_at_reference": sum(1 for r in rows if r["gap_pct"] <= 1e-9),
-               "runs": len(rows),
+               **_at_reference(rows),
                "per_instance": {ref["instance"]: _at_reference([r for r in rows
                                                                 if r["instance"] == ref["instance"]])
                                 for ref in references},
