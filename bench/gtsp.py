@@ -72,7 +72,7 @@ def pyvrp_solve(instance: GtspInstance, limit_s: float, seed: int) -> tuple[floa
 def viewpoint_instance_like(m: int, size: int, seed: int) -> GtspInstance:
     """m clusters of ``size`` 3D viewpoints (blobs of 0.8 m around hole centres in a
     30 x 15 x 3 m room) plus a take-off point as the fixed start; named ``vpMxS``, with
-    ``sSEED`` appended unless ``seed`` is the size's own (M * 1000 + S)."""
+    ``sSEED`` appended unless ``seed`` is the size's own (:func:`own_seed`)."""
     rng = np.random.default_rng(seed)
     centres = rng.random((m, 3)) * np.array([30.0, 15.0, 3.0])
     pos = (centres[:, None, :] + rng.normal(0.0, 0.8, (m, size, 3))).reshape(-1, 3)
@@ -80,12 +80,17 @@ def viewpoint_instance_like(m: int, size: int, seed: int) -> GtspInstance:
     clusters = tuple(np.arange(k * size, (k + 1) * size) for k in range(m))
     return GtspInstance(clusters=(*clusters, np.array([m * size])), coords=coords,
                         start=m * size,
-                        name=f"vp{m}x{size}" + ("" if seed == m * 1000 + size else f"s{seed}"))
+                        name=f"vp{m}x{size}" + ("" if seed == own_seed(m, size) else f"s{seed}"))
+
+
+def own_seed(m: int, size: int) -> int:
+    """The generator seed of a size's first instance, the one measured in every session."""
+    return m * 1000 + size
 
 
 def viewpoint_seeds(m: int, size: int, count: int) -> list[int]:
     """Generator seeds of ``count`` instances of one size: the size's own, then 1, 2, ..."""
-    return [m * 1000 + size, *range(1, count)]
+    return [own_seed(m, size), *range(1, count)]
 
 
 def time_to_reach(trace: tuple[tuple[float, float], ...], cost: float) -> float | None:
