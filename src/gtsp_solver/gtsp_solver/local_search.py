@@ -598,7 +598,9 @@ def or_opt_pass(D, X, zin, t, cluster_of, nbr, eps, max_len):  # type: ignore[no
 def _relax_euclid(XM, plo, phi, lo, hi, prev, cur):  # type: ignore[no-untyped-def]
     """One layer of :func:`best_path` between two clusters of real nodes with Euclidean cost:
     cur[v] = min over u of prev[u] + |u v|, by one elementwise-min loop over v per u (SIMD in
-    the precision of ``XM``; the argmin is recovered on the way back)."""
+    the precision of ``XM``; the argmin is recovered on the way back). ``np.minimum``, not
+    ``min``: LLVM turns a ``min`` and store into a masked store, which AMD Zen 3 runs at a
+    third of the speed of the blend ``np.minimum`` becomes (0.91 and 0.30 ns per node pair)."""
     size = hi - lo
     for vi in range(size):
         cur[vi] = np.inf
@@ -615,7 +617,7 @@ def _relax_euclid(XM, plo, phi, lo, hi, prev, cur):  # type: ignore[no-untyped-d
                 dx = ux - xs[vi]
                 dy = uy - ys[vi]
                 dz = uz - zs[vi]
-                cur[vi] = min(cur[vi], pu + np.sqrt(dx * dx + dy * dy + dz * dz))
+                cur[vi] = np.minimum(cur[vi], pu + np.sqrt(dx * dx + dy * dy + dz * dz))
     else:
         for ui in range(phi - plo):
             pu = prev[ui]
@@ -624,7 +626,7 @@ def _relax_euclid(XM, plo, phi, lo, hi, prev, cur):  # type: ignore[no-untyped-d
             for vi in range(size):
                 dx = ux - xs[vi]
                 dy = uy - ys[vi]
-                cur[vi] = min(cur[vi], pu + np.sqrt(dx * dx + dy * dy))
+                cur[vi] = np.minimum(cur[vi], pu + np.sqrt(dx * dx + dy * dy))
 
 
 @njit(cache=True, nogil=True, _nrt=False)
@@ -672,7 +674,7 @@ def best_path(D, X, XM, zin, t, a, w, left, right, members, offsets, cluster_of,
             costs_from(D, X, XM, zin, members[plo + ui], members, lo, hi, dist)
             pu = prev[ui]
             for vi in range(size):
-                cur[vi] = min(cur[vi], pu + dist[vi])
+                cur[vi] = np.minimum(cur[vi], pu + dist[vi])
     costs_to(D, X, XM, zin, right, members, lo, hi, dist)
     idx, total = _argmin_plus(layers[w - 1], dist, hi - lo)
     for k in range(w - 1, 0, -1):
