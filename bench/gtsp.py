@@ -156,7 +156,7 @@ def run_viewpoints(args: argparse.Namespace) -> int:
                "per_instance": {ref["instance"]: _at_reference([r for r in rows
                                                                 if r["instance"] == ref["instance"]])
                                 for ref in references},
-               "cpus": sorted(os.sched_getaffinity(0)), "load_avg_end": os.getloadavg()}
+               **machine(), "load_avg_end": os.getloadavg()}
     print(json.dumps(summary, indent=2))
     out = ROOT / "bench" / "results" / f"{args.name}.json"
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -171,6 +171,24 @@ def _at_reference(rows: list[dict]) -> dict:
     gaps = [r["gap_pct"] for r in rows]
     return {"runs_at_reference": sum(1 for g in gaps if g <= 1e-9), "runs": len(gaps),
             "mean_gap_pct": statistics.fmean(gaps), "worst_gap_pct": max(gaps)}
+
+
+def machine() -> dict:
+    """The CPU of the runs and its widest vector extension: the solver's kernels are SIMD, so
+    their speed, and the gaps a time limit leaves, differ by machine."""
+    model, flags = "unknown", set()
+    cpuinfo = Path("/proc/cpuinfo")
+    if cpuinfo.exists():
+        for line in cpuinfo.read_text().splitlines():
+            key, _, value = line.partition(":")
+            if key.strip() == "model name":
+                model = value.strip()
+            elif key.strip() == "flags":
+                flags = set(value.split())
+            if model != "unknown" and flags:
+                break
+    simd = next((f for f in ("avx512f", "avx2", "avx", "sse4_2") if f in flags), "unknown")
+    return {"cpu": model, "simd": simd, "cpus": sorted(os.sched_getaffinity(0))}
 
 
 def write_partial(name: str, args: argparse.Namespace, rows: list[dict],
@@ -259,7 +277,8 @@ def main() -> int:
                "runs": len(rows), "mean_gap_pct": statistics.fmean(gaps),
                "max_gap_pct": max(gaps),
                "runs_at_best_known": sum(1 for r in rows if r["cost"] <= r["best_known"]),
-               "mean_time_to_best_s": statistics.fmean(r["time_to_best_s"] for r in rows)}
+               "mean_time_to_best_s": statistics.fmean(r["time_to_best_s"] for r in rows),
+               **machine()}
     if args.peer:
         summary["pyvrp_mean_gap_pct"] = statistics.fmean(r["pyvrp_gap_pct"] for r in rows)
         summary["runs_ours_at_or_below_pyvrp"] = sum(1 for r in rows
