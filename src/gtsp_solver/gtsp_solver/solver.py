@@ -151,8 +151,17 @@ class SolveResult:
     trace: tuple[tuple[float, float], ...] = dataclasses.field(default_factory=tuple)
 
 
-#: Mean cluster size above which the search starts from a seed tour (see ``solve``).
-_SEED_CLUSTER_SIZE = 10
+#: Mean cluster size above which the search starts from a seed tour and anneals (see
+#: ``_search``). GTSP-LIB's clusters average at most 5 nodes, and the population of random
+#: local optima is what its benchmark measures. Viewpoint instances above 5 do far better
+#: the other way. On the planner's 195 clusters of a default scene (6.0, 7.1 and 8.7 nodes
+#: each at 6, 8 and 12 samples per cluster, cost matrix), 2 s runs of one worker ended
+#: 0.03%, 0.18% and 0.28% above the best of both ways with the population, and 0, 0 and
+#: 0.001% with the seed tour. On 150 synthetic clusters of 6 and 8 viewpoints (2 instances
+#: each, 2 s, one worker) the population ended 1.17% above the best of 3 long runs on
+#: average, and the seed tour 0.12%, with 20 of 32 runs at it
+#: (``bench/results/gtsp_viewpoints_small_clusters_2s*.json``).
+_SEED_CLUSTER_SIZE = 5
 
 #: A population the time limit affords on large clusters: this many local searches per member.
 _SEARCHES_PER_MEMBER = 40.0
