@@ -17,6 +17,7 @@ from gtsp_solver.solver import (
     SolverConfig,
     _anneal,
     _finish,
+    _grows_from_seed,
     _Memetic,
     _polish,
     _prepare,
@@ -167,6 +168,15 @@ def _large_cluster_instance(seed: int, m: int = 6) -> GtspInstance:
                         coords=pts)
 
 
+def test_gtsplib_keeps_the_population_and_planner_sized_clusters_take_the_seed_tour(
+        gtsplib: Path) -> None:
+    for path in sorted(gtsplib.glob("*.gtsp")):
+        model = _prepare(read_gtsp(path))
+        assert not _grows_from_seed(model.members.size, model.offsets.size - 1), path.name
+    # the planner's clusters: 6 viewpoints each, plus the take-off point's own cluster
+    assert _grows_from_seed(6 * 195 + 1, 196)
+
+
 @pytest.mark.parametrize("anneal_fraction", [0.0, 0.7])
 def test_large_clusters_take_the_seeded_path_and_reach_the_optimum(
         anneal_fraction: float) -> None:
@@ -290,7 +300,7 @@ def test_large_clusters_reach_the_optimum_in_every_setting(matrix: str, closed: 
     for seed in range(2):
         instance = _large_clusters(seed, matrix=matrix, closed=closed, start=start)
         model = _prepare(instance)
-        assert model.members.size > 10 * (model.offsets.size - 1)
+        assert _grows_from_seed(model.members.size, model.offsets.size - 1)
         result = solve(instance, SolverConfig(max_generations=4, population_size=5, seed=seed))
         instance.check_tour(result.tour.nodes)
         assert math.isfinite(result.cost)

@@ -47,8 +47,8 @@ class SolverConfig:
     candidate clusters and Or-opt segments up to ``max_or_opt_len`` (on large clusters with
     coordinates: none); after
     ``stall_generations`` without gain the population restarts (keeping the best if
-    ``keep_best_on_restart``). On instances with large clusters (viewpoints) the local search
-    runs CO only within ``co_window`` positions of what changed (0: over the whole tour) and a
+    ``keep_best_on_restart``). On instances with large clusters (more than 5 nodes on
+    average: viewpoints) the local search runs CO only within ``co_window`` positions of what changed (0: over the whole tour) and a
     ruined cluster is reinserted only beside its ``ruin_near`` nearest clusters (0: anywhere);
     there the first ``anneal_fraction`` of the run (with ``max_generations``: that fraction of
     its ``population_size`` children) follows annealed trajectories (``anneal_temperature``
@@ -163,6 +163,12 @@ class SolveResult:
 #: (``bench/results/gtsp_viewpoints_small_clusters_2s*.json``).
 _SEED_CLUSTER_SIZE = 5
 
+
+def _grows_from_seed(n_members: int, n_clusters: int) -> bool:
+    """Whether clusters average more than ``_SEED_CLUSTER_SIZE`` nodes: then the search starts
+    from a seed tour and anneals, and coordinates keep a node-to-cluster distance cache."""
+    return n_members > _SEED_CLUSTER_SIZE * n_clusters
+
 #: A population the time limit affords on large clusters: this many local searches per member.
 _SEARCHES_PER_MEMBER = 40.0
 
@@ -262,7 +268,7 @@ def _prepare(instance: GtspInstance) -> _Model:
     X = np.ascontiguousarray(X)
     XM = _member_coords(X, members)
     # the insertion bound's cache of node-to-cluster distances (coordinates, large clusters)
-    cache = D is None and members.size > _SEED_CLUSTER_SIZE * len(clusters)
+    cache = D is None and _grows_from_seed(members.size, len(clusters))
     cache = cache and X.shape[0] * len(clusters) <= _NEAREST_ENTRIES
     nearest = np.full((X.shape[0], len(clusters)) if cache else (0, 0), -1.0, dtype=XM.dtype)
     return _Model(D=None if D is None else np.ascontiguousarray(D), X=X, XM=XM, zin=zin,
@@ -776,7 +782,7 @@ def _search(instance: GtspInstance, model: _Model, workers: _Workers, t0: float)
     target = -math.inf if cfg.target_cost is None else cfg.target_cost
     # with large clusters (viewpoints) local search from scratch is dear: the population then
     # grows from a seed tour by ruin and recreate instead of from random tours
-    grow_from_seed = model.members.size > _SEED_CLUSTER_SIZE * m
+    grow_from_seed = _grows_from_seed(model.members.size, m)
     polish = grow_from_seed and cfg.polish_fraction > 0
     deadline = t0 + cfg.time_limit_s * (1.0 - cfg.polish_fraction if polish else 1.0)
     for r in workers.runs:
