@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 from gtsp_solver.instance import GtspInstance
-from gtsp_solver.solver import SolverConfig, solve, warm_up
+from gtsp_solver.solver import SEARCHES, SolverConfig, solve, warm_up
 from gtsp_solver.tsplib import read_gtsp
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -134,7 +134,7 @@ def run_viewpoints(args: argparse.Namespace) -> int:
         for seed in range(args.seeds):
             cpu0 = time.process_time()
             res = solve(instance, SolverConfig(time_limit_s=args.limit, seed=seed,
-                                                 workers=args.workers))
+                                                 workers=args.workers, search=args.search))
             cpu_s = time.process_time() - cpu0
             gap = 100.0 * (res.cost / ref - 1.0)
             to_ref = time_to_reach(res.trace, ref)
@@ -144,12 +144,13 @@ def run_viewpoints(args: argparse.Namespace) -> int:
                          "time_to_best_s": res.time_to_best_s, "time_to_reference_s": to_ref,
                          "seconds": res.seconds, "cpu_s": cpu_s,
                          "generations": res.generations, "workers": args.workers,
-                         "load_avg": os.getloadavg()})
+                         "search": res.search, "load_avg": os.getloadavg()})
             print(f"{instance.name:12s} {ref:10.3f} {seed:4d} {res.cost:10.3f} {gap:7.3f} "
                   f"{res.time_to_best_s:6.2f} "
                   f"{'-' if to_ref is None else f'{to_ref:.2f}':>8s} {cpu_s:6.2f}", flush=True)
             write_partial(args.name, args, rows, references)
-    summary = {"limit_s": args.limit, "workers": args.workers, "instances": args.instances,
+    summary = {"limit_s": args.limit, "workers": args.workers, "search": args.search,
+               "instances": args.instances,
                "long_runs": args.long_runs,
                "long_limit_s": args.long_limit, "reference_from": args.reference_from and Path(args.reference_from).name,
                **_at_reference(rows),
@@ -224,6 +225,9 @@ def main() -> int:
                              "seed, then seeds 1, 2, ... (default 1)")
     parser.add_argument("--workers", type=int, default=1,
                         help="solver threads of the short --viewpoints runs (default 1)")
+    parser.add_argument("--search", choices=SEARCHES, default="auto",
+                        help="the solver's search family in our runs (the reference runs of "
+                             "--viewpoints keep auto; default auto)")
     parser.add_argument("--long-runs", type=int, default=10, help="reference runs (default 10)")
     parser.add_argument("--long-limit", type=float, default=20.0,
                         help="seconds per reference run (default 20)")
@@ -249,19 +253,21 @@ def main() -> int:
     rows = []
     header = (f"{'instance':12s} {'best':>9s} {'ours':>9s} {'gap%':>7s} {'ttb_s':>6s}"
               + (f" {'pyvrp':>9s} {'gap%':>7s}" if args.peer else ""))
-    print(f"limit {args.limit:g} s, seeds {args.seeds}, {len(names)} instances")
+    print(f"limit {args.limit:g} s, seeds {args.seeds}, {len(names)} instances, "
+          f"search {args.search}")
     print(header)
     for name in names:
         n, bk = best_known[name]
         instance = read_gtsp(folder / f"{name}.gtsp")
         for seed in range(args.seeds):
-            cfg = SolverConfig(time_limit_s=args.limit, seed=seed,
+            cfg = SolverConfig(time_limit_s=args.limit, seed=seed, search=args.search,
                                target_cost=bk if args.to_optimum else None)
             res = solve(instance, cfg)
             row = {"instance": name, "n": n, "m": instance.n_clusters, "seed": seed,
                    "best_known": bk, "cost": res.cost, "gap_pct": 100.0 * (res.cost / bk - 1.0),
                    "time_to_best_s": res.time_to_best_s, "seconds": res.seconds,
-                   "generations": res.generations, "load_avg": os.getloadavg()}
+                   "generations": res.generations, "search": res.search,
+                   "load_avg": os.getloadavg()}
             line = (f"{name:12s} {bk:9.0f} {res.cost:9.0f} {row['gap_pct']:7.3f} "
                     f"{res.time_to_best_s:6.2f}")
             if args.peer:
@@ -273,7 +279,8 @@ def main() -> int:
             print(line, flush=True)
             write_partial(args.name, args, rows)
     gaps = [r["gap_pct"] for r in rows]
-    summary = {"limit_s": args.limit, "seeds": args.seeds, "instances": len(names),
+    summary = {"limit_s": args.limit, "seeds": args.seeds, "search": args.search,
+               "instances": len(names),
                "runs": len(rows), "mean_gap_pct": statistics.fmean(gaps),
                "max_gap_pct": max(gaps),
                "runs_at_best_known": sum(1 for r in rows if r["cost"] <= r["best_known"]),

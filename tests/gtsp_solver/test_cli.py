@@ -15,13 +15,26 @@ SQUARE = ("NAME : sq\nTYPE : GTSP\nDIMENSION : 6\nGTSP_SETS : 3\nEDGE_WEIGHT_TYP
           "GTSP_SET_SECTION\n1 1 -1\n2 2 4 -1\n3 3 5 6 -1\nEOF\n")
 
 
-def test_gtsp_json(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+@pytest.mark.parametrize(("search", "family"), [("auto", "population"),
+                                              ("seed_tour", "seed_tour")])
+def test_gtsp_json(tmp_path: Path, capsys: pytest.CaptureFixture[str], search: str,
+                   family: str) -> None:
     (tmp_path / "sq.gtsp").write_text(SQUARE)
-    assert main(["gtsp", str(tmp_path / "sq.gtsp"), "--time-limit", "0.2", "--json"]) == 0
+    assert main(["gtsp", str(tmp_path / "sq.gtsp"), "--time-limit", "0.2", "--json",
+                 "--search", search]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["name"] == "sq" and out["cost"] == 34  # 10 + 10 + nint(14.14)
     assert sorted(out["tour"]) in ([1, 2, 3], [1, 2, 5])
     assert 0.0 < out["seconds"] < 2.0
+    assert out["search"] == family
+
+
+def test_gtsp_unknown_search_exits_2(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    (tmp_path / "sq.gtsp").write_text(SQUARE)
+    with pytest.raises(SystemExit) as exc:
+        main(["gtsp", str(tmp_path / "sq.gtsp"), "--search", "tabu"])
+    assert exc.value.code == 2
+    assert "--search" in capsys.readouterr().err
 
 
 def test_gtsp_bad_file_exits_2(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

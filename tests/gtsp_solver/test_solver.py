@@ -142,7 +142,8 @@ def test_reaches_best_known_on_gtsplib_40d198(gtsplib: Path) -> None:
                                    {"co_window": -1}, {"ruin_near": -1},
                                    {"anneal_fraction": 1.0}, {"anneal_temperature": 0.0},
                                    {"polish_fraction": 1.0}, {"workers": 0},
-                                   {"lineage_patience": -1}, {"swap_fraction": 1.5}])
+                                   {"lineage_patience": -1}, {"swap_fraction": 1.5},
+                                   {"search": "tabu"}])
 def test_config_rejects_bad_values(field: dict[str, object]) -> None:
     with pytest.raises(ValueError, match=next(iter(field))):
         SolverConfig(**field)  # type: ignore[arg-type]
@@ -168,13 +169,40 @@ def _large_cluster_instance(seed: int, m: int = 6) -> GtspInstance:
                         coords=pts)
 
 
-def test_gtsplib_keeps_the_population_and_planner_sized_clusters_take_the_seed_tour(
+def test_gtsplib_below_130_clusters_keeps_the_population_and_viewpoints_take_the_seed_tour(
         gtsplib: Path) -> None:
+    many = set()
     for path in sorted(gtsplib.glob("*.gtsp")):
         model = _prepare(read_gtsp(path))
-        assert not _grows_from_seed(model.members.size, model.offsets.size - 1), path.name
-    # the planner's clusters: 6 viewpoints each, plus the take-off point's own cluster
-    assert _grows_from_seed(6 * 195 + 1, 196)
+        m = model.offsets.size - 1
+        assert model.seed_tour == (m >= 130), path.name
+        if model.seed_tour:
+            many.add(path.stem)
+    assert many == {"131p654", "132d657", "134gr666", "145u724", "157rat783", "200dsj1000",
+                    "201pr1002", "207si1032", "212u1060", "217vm1084"}
+    # 60 clusters of 6 viewpoints plus the take-off point's own cluster, and 129 of 5
+    assert _grows_from_seed(6 * 60 + 1, 61)
+    assert not _grows_from_seed(5 * 129, 129)
+    assert _grows_from_seed(5 * 130, 130)
+
+
+@pytest.mark.parametrize(("search", "small", "large"), [
+    ("auto", "population", "seed_tour"), ("population", "population", "population"),
+    ("seed_tour", "seed_tour", "seed_tour"),
+])
+def test_search_family_follows_the_config_and_each_reaches_brute_force(
+        search: str, small: str, large: str) -> None:
+    cfg = SolverConfig(max_generations=5, population_size=8, search=search)
+    for instance, family in ((random_instance(1, 5, 3, symmetric=False), small),
+                             (_large_cluster_instance(5), large)):
+        assert _prepare(instance, search).seed_tour == (family == "seed_tour")
+        result = solve(instance, cfg)
+        assert result.search == family
+        instance.check_tour(result.tour.nodes)
+        assert result.cost == pytest.approx(solve(instance, cfg).cost)
+        optimum = (brute_force(instance) if instance.cost_matrix is not None
+                   else _optimum_by_co(instance))
+        assert result.cost == pytest.approx(optimum), (search, family)
 
 
 @pytest.mark.parametrize("anneal_fraction", [0.0, 0.7])

@@ -9,7 +9,7 @@ import sys
 import numpy as np
 
 from gtsp_solver.errors import GtspError
-from gtsp_solver.solver import SolverConfig, solve, warm_up
+from gtsp_solver.solver import SEARCHES, SolverConfig, solve, warm_up
 from gtsp_solver.tour_json import write_tour_json
 from gtsp_solver.tsplib import read_gtsp
 from gtsp_solver.viewpoints import load_areas, plan_tour
@@ -32,7 +32,7 @@ def parse_point(text: str) -> tuple[float, float, float]:
 def _config(args: argparse.Namespace) -> SolverConfig:
     try:
         return SolverConfig(time_limit_s=args.time_limit, seed=args.seed,
-                            workers=args.workers)
+                            workers=args.workers, search=args.search)
     except ValueError as exc:
         raise GtspError(str(exc)) from exc
 
@@ -44,6 +44,11 @@ def _add_solver_arguments(parser: argparse.ArgumentParser, default_limit_s: floa
                         help="random seed (default 0)")
     parser.add_argument("--workers", type=int, default=1, metavar="N",
                         help="solver threads, one per core to give it (default 1)")
+    parser.add_argument("--search", choices=SEARCHES, default="auto",
+                        help="search family: a population of random local optima, or a seed "
+                             "tour annealed by ruin and recreate; auto takes the seed tour "
+                             "when clusters average more than 5 nodes or number 130 or more "
+                             "(default auto)")
 
 
 class SolveCommand:
@@ -106,7 +111,8 @@ class GtspCommand:
             print(json.dumps({"name": instance.name, "cost": cost,
                               "tour": [v + 1 for v in result.tour.nodes],
                               "seconds": round(result.seconds, 3),
-                              "time_to_best_s": round(result.time_to_best_s, 3)}))
+                              "time_to_best_s": round(result.time_to_best_s, 3),
+                              "search": result.search}))
         else:
             print(f"{instance.name}: cost {cost} in {result.seconds:.2f} s "
                   f"(best found at {result.time_to_best_s:.2f} s)")

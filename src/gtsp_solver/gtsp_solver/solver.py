@@ -32,7 +32,10 @@ from gtsp_solver.local_search import (
     sequence_cost,
 )
 
-__all__ = ["SolveResult", "SolverConfig", "solve", "warm_up"]
+__all__ = ["SEARCHES", "SolveResult", "SolverConfig", "solve", "warm_up"]
+
+#: The search families of :class:`SolverConfig` ``search``.
+SEARCHES = ("auto", "population", "seed_tour")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -44,13 +47,15 @@ class SolverConfig:
     generation keeps the ``elite_fraction`` best, then fills the population with crossover
     children (``crossover_fraction``) or mutants (ruin-and-recreate of up to ``ruin_fraction``
     of the clusters, or a segment move), each polished by local search over ``neighbors``
-    candidate clusters and Or-opt segments up to ``max_or_opt_len`` (on large clusters with
-    coordinates: none); after
-    ``stall_generations`` without gain the population restarts (keeping the best if
-    ``keep_best_on_restart``). On instances with large clusters (more than 5 nodes on
-    average: viewpoints) the local search runs CO only within ``co_window`` positions of what changed (0: over the whole tour) and a
-    ruined cluster is reinserted only beside its ``ruin_near`` nearest clusters (0: anywhere);
-    there the first ``anneal_fraction`` of the run (with ``max_generations``: that fraction of
+    candidate clusters and Or-opt segments up to ``max_or_opt_len`` (in the seed-tour search
+    on coordinates: none); after ``stall_generations`` without gain the population restarts
+    (keeping the best if ``keep_best_on_restart``). ``search`` picks the family:
+    ``"population"`` of random local optima, as above, or ``"seed_tour"``, described next;
+    ``"auto"`` takes the seed tour on large clusters (more than 5 nodes on average:
+    viewpoints) and on 130 clusters or more. With the seed tour the local search runs CO only
+    within ``co_window`` positions of what changed (0: over the whole tour) and a ruined
+    cluster is reinserted only beside its ``ruin_near`` nearest clusters (0: anywhere); there
+    the first ``anneal_fraction`` of the run (with ``max_generations``: that fraction of
     its ``population_size`` children) follows annealed trajectories (``anneal_temperature``
     mean edges, see ``_anneal``; ``swap_fraction`` of their children are swap kicks of two
     near clusters, the others ruins), each ended after ``anneal_patience`` children without
@@ -90,6 +95,7 @@ class SolverConfig:
     two_opt_repick: bool = True
     polish_fraction: float = 0.2
     workers: int = 1
+    search: str = "auto"
     max_generations: int | None = None
     target_cost: float | None = None
 
@@ -134,13 +140,16 @@ class SolverConfig:
             raise ValueError(f"polish_fraction must be in [0, 1), got {self.polish_fraction}")
         if self.workers < 1:
             raise ValueError(f"workers must be >= 1, got {self.workers}")
+        if self.search not in SEARCHES:
+            raise ValueError(f"search must be one of {', '.join(SEARCHES)}, got {self.search!r}")
         if self.max_generations is not None and self.max_generations < 0:
             raise ValueError(f"max_generations must be >= 0, got {self.max_generations}")
 
 
 @dataclasses.dataclass(frozen=True)
 class SolveResult:
-    """Best tour found, its cost, and when each improvement happened."""
+    """Best tour found, its cost, when each improvement happened, and the search family
+    that ran (``"population"`` or ``"seed_tour"``)."""
 
     tour: Tour
     cost: float
@@ -148,14 +157,14 @@ class SolveResult:
     time_to_best_s: float
     generations: int
     restarts: int
+    search: str
     trace: tuple[tuple[float, float], ...] = dataclasses.field(default_factory=tuple)
 
 
 #: Mean cluster size above which the search starts from a seed tour and anneals (see
-#: ``_search``). GTSP-LIB's clusters average at most 5 nodes, and the population of random
-#: local optima is what its benchmark measures. Viewpoint instances above 5 do far better
-#: the other way. On the planner's 195 clusters of a default scene (6.0, 7.1 and 8.7 nodes
-#: each at 6, 8 and 12 samples per cluster, cost matrix), 2 s runs of one worker ended
+#: ``_search``). GTSP-LIB's clusters average at most 5 nodes; viewpoint instances above 5
+#: do far better the other way. On the planner's 195 clusters of a default scene (6.0, 7.1
+#: and 8.7 nodes each at 6, 8 and 12 samples per cluster, cost matrix), 2 s runs of one worker ended
 #: 0.03%, 0.18% and 0.28% above the best of both ways with the population, and 0, 0 and
 #: 0.001% with the seed tour. On 150 synthetic clusters of 6 and 8 viewpoints (2 instances
 #: each, 2 s, one worker) the population ended 1.17% above the best of 3 long runs on
@@ -163,11 +172,22 @@ class SolveResult:
 #: (``bench/results/gtsp_viewpoints_small_clusters_2s*.json``).
 _SEED_CLUSTER_SIZE = 5
 
+#: Number of clusters from which the search starts from a seed tour whatever their size: a
+#: population of random local optima, each searched from scratch, comes too slowly on many
+#: clusters. On the 10 GTSP-LIB instances of 131 to 217 clusters (30 s, one worker, seeds
+#: 0-2, both ways side by side) the population ended 0.066% above the best known on average
+#: and the seed tour 0.021% (better on 5 instances, worse on 207si1032: 0.030% against
+#: 0.006%; ``bench/results/gtsp_many_clusters_30s_3seeds.json``: 0.018%); below, the
+#: population reached the best known on every instance at seed 0, and the seed tour missed
+#: 89rbg443 by 0.48%.
+_SEED_CLUSTERS = 130
+
 
 def _grows_from_seed(n_members: int, n_clusters: int) -> bool:
-    """Whether clusters average more than ``_SEED_CLUSTER_SIZE`` nodes: then the search starts
-    from a seed tour and anneals, and coordinates keep a node-to-cluster distance cache."""
-    return n_members > _SEED_CLUSTER_SIZE * n_clusters
+    """Whether clusters average more than ``_SEED_CLUSTER_SIZE`` nodes or number at least
+    ``_SEED_CLUSTERS``: then the automatic search starts from a seed tour and anneals, and
+    coordinates keep a node-to-cluster distance cache."""
+    return n_members > _SEED_CLUSTER_SIZE * n_clusters or n_clusters >= _SEED_CLUSTERS
 
 #: A population the time limit affords on large clusters: this many local searches per member.
 _SEARCHES_PER_MEMBER = 40.0
@@ -209,6 +229,7 @@ class _Model:
     big: float
     eps: float
     nearest: np.ndarray
+    seed_tour: bool
 
     def private(self) -> _Model:
         """The same model with its own arrays: worker threads that share an array also share
@@ -219,7 +240,9 @@ class _Model:
                                             if isinstance(getattr(self, f.name), np.ndarray)})
 
 
-def _prepare(instance: GtspInstance) -> _Model:
+def _prepare(instance: GtspInstance, search: str = "auto") -> _Model:
+    """The kernels' arrays for ``instance``, and whether ``search`` (see
+    :class:`SolverConfig`) grows the tour from a seed tour."""
     clusters = [np.asarray(c, dtype=np.int64) for c in instance.clusters]
     start = instance.start
     if start is not None:
@@ -267,13 +290,15 @@ def _prepare(instance: GtspInstance) -> _Model:
     eps = 0.5 if instance.integral else 1e-9 * max(scale, 1e-300)
     X = np.ascontiguousarray(X)
     XM = _member_coords(X, members)
-    # the insertion bound's cache of node-to-cluster distances (coordinates, large clusters)
-    cache = D is None and _grows_from_seed(members.size, len(clusters))
+    seed_tour = search == "seed_tour" or (search == "auto"
+                                          and _grows_from_seed(members.size, len(clusters)))
+    # the insertion bound's cache of node-to-cluster distances (coordinates, seed-tour search)
+    cache = D is None and seed_tour
     cache = cache and X.shape[0] * len(clusters) <= _NEAREST_ENTRIES
     nearest = np.full((X.shape[0], len(clusters)) if cache else (0, 0), -1.0, dtype=XM.dtype)
     return _Model(D=None if D is None else np.ascontiguousarray(D), X=X, XM=XM, zin=zin,
                   members=members, offsets=offsets, cluster_of=cluster_of, dummy=dummy, big=big,
-                  eps=eps, nearest=nearest)
+                  eps=eps, nearest=nearest, seed_tour=seed_tour)
 
 
 def _member_coords(X: np.ndarray, members: np.ndarray) -> np.ndarray:
@@ -761,13 +786,13 @@ def solve(instance: GtspInstance, config: SolverConfig | None = None) -> SolveRe
     """Best tour the memetic finds within the time limit or generation budget."""
     cfg = config if config is not None else SolverConfig()
     t0 = time.perf_counter()
-    model = _prepare(instance)
+    model = _prepare(instance, cfg.search)
     run = _Memetic(model, cfg)
     if run.m == 1:
         tour = _finish(instance, model, model.members[:1].copy())
         return SolveResult(tour=tour, cost=tour.cost, seconds=time.perf_counter() - t0,
                            time_to_best_s=0.0, generations=0, restarts=0,
-                           trace=((0.0, tour.cost),))
+                           search=_search_name(model), trace=((0.0, tour.cost),))
     if cfg.workers == 1:
         return _search(instance, model, _Workers(run), t0)
     with ThreadPoolExecutor(max_workers=cfg.workers, thread_name_prefix="gtsp") as pool:
@@ -778,11 +803,11 @@ def _search(instance: GtspInstance, model: _Model, workers: _Workers, t0: float)
     """The memetic of :func:`solve` over its prepared model, with the runs of ``workers``."""
     run = workers.runs[0]
     cfg = run.config
-    m = run.m
     target = -math.inf if cfg.target_cost is None else cfg.target_cost
-    # with large clusters (viewpoints) local search from scratch is dear: the population then
-    # grows from a seed tour by ruin and recreate instead of from random tours
-    grow_from_seed = _grows_from_seed(model.members.size, m)
+    # the seed-tour search (by default on large or many clusters, where local search from
+    # scratch is dear): the population grows from a seed tour by ruin and recreate, not from
+    # random tours
+    grow_from_seed = model.seed_tour
     polish = grow_from_seed and cfg.polish_fraction > 0
     deadline = t0 + cfg.time_limit_s * (1.0 - cfg.polish_fraction if polish else 1.0)
     for r in workers.runs:
@@ -872,7 +897,12 @@ def _search(instance: GtspInstance, model: _Model, workers: _Workers, t0: float)
     trace = _monotone(trace)
     return SolveResult(tour=tour, cost=tour.cost, seconds=seconds, time_to_best_s=trace[-1][0],
                        generations=generations, restarts=restarts - 1 if restarts else 0,
-                       trace=tuple(trace))
+                       search=_search_name(model), trace=tuple(trace))
+
+
+def _search_name(model: _Model) -> str:
+    """The search family that ``model`` was prepared for."""
+    return "seed_tour" if model.seed_tour else "population"
 
 
 def warm_up() -> None:
