@@ -906,15 +906,18 @@ def _search_name(model: _Model) -> str:
 
 
 def warm_up() -> None:
-    """Compile (or load from cache) the numba kernels on tiny instances: a matrix, coordinates,
-    and 3D clusters large enough for the don't-look-bit search, with a fixed start."""
+    """Compile (or load from cache) the numba kernels on tiny instances: both searches over a
+    matrix and over coordinates, and 3D clusters large enough for the don't-look-bit search,
+    with a fixed start."""
     rng = np.random.default_rng(0)
     pts = rng.random((16, 2))
     clusters = tuple(np.arange(2 * k, 2 * k + 2) for k in range(8))
     matrix = np.floor(100.0 * np.linalg.norm(pts[:, None] - pts[None], axis=2))
+    for search in ("population", "seed_tour"):
+        cfg = SolverConfig(max_generations=2, population_size=4, search=search)
+        solve(GtspInstance(clusters=clusters, coords=pts), cfg)
+        solve(GtspInstance(clusters=clusters, cost_matrix=matrix, integral=True), cfg)
     cfg = SolverConfig(max_generations=2, population_size=4)
-    solve(GtspInstance(clusters=clusters, coords=pts), cfg)
-    solve(GtspInstance(clusters=clusters, cost_matrix=matrix, integral=True), cfg)
     views = rng.random((6 * _SEED_CLUSTER_SIZE * 2 + 1, 3))
     big = tuple(np.arange(2 * _SEED_CLUSTER_SIZE * k, 2 * _SEED_CLUSTER_SIZE * (k + 1))
                 for k in range(6))
