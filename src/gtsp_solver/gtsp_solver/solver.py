@@ -164,9 +164,9 @@ class SolveResult:
 #: Mean cluster size above which the search starts from a seed tour and anneals (see
 #: ``_search``). GTSP-LIB's clusters average at most 5 nodes; viewpoint instances above 5
 #: do far better the other way. On the planner's 195 clusters of a default scene (6.0, 7.1
-#: and 8.7 nodes each at 6, 8 and 12 samples per cluster, cost matrix), 2 s runs of one worker ended
-#: 0.03%, 0.18% and 0.28% above the best of both ways with the population, and 0, 0 and
-#: 0.001% with the seed tour. On 150 synthetic clusters of 6 and 8 viewpoints (2 instances
+#: and 8.7 nodes each at 6, 8 and 12 samples per cluster, cost matrix), 2 s runs of one
+#: worker ended 0.03%, 0.18% and 0.28% above the best of both ways with the population, and
+#: 0, 0 and 0.001% with the seed tour. On 150 synthetic clusters of 6 and 8 viewpoints (2 instances
 #: each, 2 s, one worker) the population ended 1.17% above the best of 3 long runs on
 #: average, and the seed tour 0.12%, with 20 of 32 runs at it
 #: (``bench/results/gtsp_viewpoints_small_clusters_2s*.json``).
@@ -184,9 +184,8 @@ _SEED_CLUSTERS = 130
 
 
 def _grows_from_seed(n_members: int, n_clusters: int) -> bool:
-    """Whether clusters average more than ``_SEED_CLUSTER_SIZE`` nodes or number at least
-    ``_SEED_CLUSTERS``: then the automatic search starts from a seed tour and anneals, and
-    coordinates keep a node-to-cluster distance cache."""
+    """Whether ``search="auto"`` takes the seed-tour search: clusters average more than
+    ``_SEED_CLUSTER_SIZE`` nodes or number at least ``_SEED_CLUSTERS``."""
     return n_members > _SEED_CLUSTER_SIZE * n_clusters or n_clusters >= _SEED_CLUSTERS
 
 #: A population the time limit affords on large clusters: this many local searches per member.
@@ -906,18 +905,18 @@ def _search_name(model: _Model) -> str:
 
 
 def warm_up() -> None:
-    """Compile (or load from cache) the numba kernels on tiny instances: both searches over a
-    matrix and over coordinates, and 3D clusters large enough for the don't-look-bit search,
-    with a fixed start."""
+    """Compile (or load from cache) the numba kernels on tiny instances: the population search
+    over a matrix and over coordinates, the seed-tour search over a matrix, and over 3D
+    clusters large enough for the don't-look-bit search, with a fixed start."""
     rng = np.random.default_rng(0)
     pts = rng.random((16, 2))
     clusters = tuple(np.arange(2 * k, 2 * k + 2) for k in range(8))
     matrix = np.floor(100.0 * np.linalg.norm(pts[:, None] - pts[None], axis=2))
-    for search in ("population", "seed_tour"):
-        cfg = SolverConfig(max_generations=2, population_size=4, search=search)
-        solve(GtspInstance(clusters=clusters, coords=pts), cfg)
-        solve(GtspInstance(clusters=clusters, cost_matrix=matrix, integral=True), cfg)
     cfg = SolverConfig(max_generations=2, population_size=4)
+    solve(GtspInstance(clusters=clusters, coords=pts), cfg)
+    for search in ("population", "seed_tour"):
+        solve(GtspInstance(clusters=clusters, cost_matrix=matrix, integral=True),
+              dataclasses.replace(cfg, search=search))
     views = rng.random((6 * _SEED_CLUSTER_SIZE * 2 + 1, 3))
     big = tuple(np.arange(2 * _SEED_CLUSTER_SIZE * k, 2 * _SEED_CLUSTER_SIZE * (k + 1))
                 for k in range(6))
