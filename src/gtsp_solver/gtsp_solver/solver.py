@@ -188,6 +188,7 @@ def _grows_from_seed(n_members: int, n_clusters: int) -> bool:
     ``_SEED_CLUSTER_SIZE`` nodes or number at least ``_SEED_CLUSTERS``."""
     return n_members > _SEED_CLUSTER_SIZE * n_clusters or n_clusters >= _SEED_CLUSTERS
 
+
 #: A population the time limit affords on large clusters: this many local searches per member.
 _SEARCHES_PER_MEMBER = 40.0
 
