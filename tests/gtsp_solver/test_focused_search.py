@@ -34,6 +34,46 @@ def test_changed_clusters_marks_new_adjacencies_and_their_neighbours() -> None:
     assert not changed_clusters(np.roll(t, 3), t, model.cluster_of, 10).any()
 
 
+def test_range_refresh_matches_the_full_refresh_after_each_kind_of_move() -> None:
+    """Positions and prefix costs after a 2-opt reversal, a node moved either way and a node
+    re-picked in place, refreshed over the changed range only, equal a full refresh: on
+    coordinates with a free edge into ``zin`` (an open tour) and on an asymmetric matrix."""
+    rng = np.random.default_rng(4)
+    m = 30
+    X = rng.random((m + 5, 3))
+    A = rng.random((m + 5, m + 5))
+    cluster_of = np.arange(m + 5) % m
+    for D, zin in ((None, 7), (A, -1)):
+        t = rng.permutation(m).astype(np.int64)
+        pos = np.empty(m, dtype=np.int64)
+        fwd = np.empty(m + 1)
+        bwd = np.empty(m)
+        fs._refresh(D, X, zin, t, cluster_of, pos, fwd, bwd)
+        buf = np.empty(m, dtype=np.int64)
+        for _ in range(200):
+            kind = rng.integers(0, 3)
+            if kind == 0:
+                i, j = sorted(rng.choice(m, 2, replace=False).tolist())
+                ls._reverse(t, i, j)
+                lo, hi = i, j
+            elif kind == 1:
+                i, j = rng.choice(m, 2, replace=False).tolist()
+                ls.move_node(t, i, j, t[i], buf)
+                lo, hi = (i, j) if i < j else (j + 1, i)
+            else:
+                i = int(rng.integers(0, m))
+                t[i] = t[i] + m if t[i] < 5 else t[i] % m
+                lo = hi = i
+            fs._refresh_range(D, X, zin, t, cluster_of, pos, fwd, bwd, lo, hi)
+            full_pos = np.empty_like(pos)
+            full_fwd = np.empty_like(fwd)
+            full_bwd = np.empty_like(bwd)
+            fs._refresh(D, X, zin, t, cluster_of, full_pos, full_fwd, full_bwd)
+            np.testing.assert_array_equal(pos, full_pos)
+            np.testing.assert_allclose(fwd, full_fwd, rtol=0.0, atol=1e-9)
+            np.testing.assert_allclose(bwd, full_bwd, rtol=0.0, atol=1e-9)
+
+
 def test_focused_search_from_scratch_reaches_a_local_optimum() -> None:
     instance = blobs(2, 40, 15)
     model = _prepare(instance)
