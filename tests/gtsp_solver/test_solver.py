@@ -138,7 +138,7 @@ def test_reaches_best_known_on_gtsplib_40d198(gtsplib: Path) -> None:
 
 
 @pytest.mark.parametrize("field", [{"time_limit_s": 0.0}, {"population_size": 1},
-                                   {"mutation": "flip"}, {"ruin_fraction": 0.0},
+                                   {"mutation": "flip"}, {"ruin_fraction": 0.0}, {"max_ruin_clusters": 3},
                                    {"co_window": -1}, {"ruin_near": -1},
                                    {"anneal_fraction": 1.0}, {"anneal_temperature": 0.0},
                                    {"polish_fraction": 1.0}, {"workers": 0},
@@ -455,6 +455,32 @@ def test_a_stalled_lineage_starts_again_from_insertion_tours(lineage_patience: i
         assert len(fresh) <= 2 * len(ended) // (1 + lineage_patience) + 1
     else:
         assert len(fresh) == 1
+
+
+@pytest.mark.parametrize(("m", "fraction", "cap", "largest"),
+                         [(40, 0.25, 100, 10), (600, 0.25, 100, 100), (600, 0.1, 100, 60)])
+def test_ruins_take_a_share_of_the_clusters_up_to_the_cap(m: int, fraction: float, cap: int,
+                                                          largest: int) -> None:
+    """A ruin removes 3 up to ``ruin_fraction`` of the clusters, never more than
+    ``max_ruin_clusters``, and both ends of that range are drawn."""
+    rng = np.random.default_rng(m)
+    pts = rng.random((2 * m, 2)) * 100.0
+    instance = GtspInstance(clusters=tuple(np.arange(2 * k, 2 * k + 2) for k in range(m)),
+                            coords=pts)
+    run = _Memetic(_prepare(instance), SolverConfig(seed=1, ruin_fraction=fraction,
+                                                    max_ruin_clusters=cap))
+    sizes = []
+
+    def recorded(p: np.ndarray, seed: int, k: int) -> tuple[np.ndarray, float]:
+        sizes.append(k)
+        return p, 0.0
+
+    run.ruined = recorded  # type: ignore[method-assign]
+    tour = run.random_tour()
+    for _ in range(3000):
+        run.ruin(tour)
+    assert min(sizes) == 3
+    assert max(sizes) == largest
 
 
 def test_polish_sweep_improves_a_short_run_deterministically() -> None:

@@ -38,6 +38,13 @@ __all__ = ["SEARCHES", "SolveResult", "SolverConfig", "solve", "warm_up"]
 SEARCHES = ("auto", "population", "seed_tour")
 
 
+#: Largest ruin by default, whatever the share of the clusters: on 1000 and 2000 synthetic
+#: clusters of 9 viewpoints (2 s, two workers), a quarter of the clusters (250 and 500) left
+#: tours 0.9% and 1.5% longer on average than 100 (12 and 8 seeds, about 3 standard errors);
+#: 50 was worse at 1000, and up to 400 clusters the cap is above a quarter of them.
+_MAX_RUIN_CLUSTERS = 100
+
+
 @dataclasses.dataclass(frozen=True)
 class SolverConfig:
     """Memetic parameters; ``time_limit_s`` and ``max_generations`` bound the run.
@@ -46,7 +53,7 @@ class SolverConfig:
     ignored); otherwise it is anytime and stops at ``time_limit_s`` or ``target_cost``. Each
     generation keeps the ``elite_fraction`` best, then fills the population with crossover
     children (``crossover_fraction``) or mutants (ruin-and-recreate of up to ``ruin_fraction``
-    of the clusters, or a segment move), each polished by local search over ``neighbors``
+    of the clusters, at most ``max_ruin_clusters``, or a segment move), each polished by local search over ``neighbors``
     candidate clusters and Or-opt segments up to ``max_or_opt_len`` (in the seed-tour search
     on coordinates: none); after ``stall_generations`` without gain the population restarts
     (keeping the best if ``keep_best_on_restart``). ``search`` picks the family:
@@ -84,6 +91,7 @@ class SolverConfig:
     max_or_opt_len: int = 3
     neighbors: int = 12
     ruin_fraction: float = 0.25
+    max_ruin_clusters: int = _MAX_RUIN_CLUSTERS
     mutation: str = "ruin"
     co_window: int = 3
     ruin_near: int = 12
@@ -119,6 +127,8 @@ class SolverConfig:
             raise ValueError(f"mutation must be 'ruin' or 'segment', got {self.mutation!r}")
         if not 0.0 < self.ruin_fraction <= 1.0:
             raise ValueError(f"ruin_fraction must be in (0, 1], got {self.ruin_fraction}")
+        if self.max_ruin_clusters < 4:
+            raise ValueError(f"max_ruin_clusters must be >= 4, got {self.max_ruin_clusters}")
         if self.co_window < 0:
             raise ValueError(f"co_window must be >= 0, got {self.co_window}")
         if self.ruin_near < 0:
@@ -451,12 +461,12 @@ class _Memetic:
 
     def ruin(self, p: np.ndarray) -> tuple[np.ndarray, float]:
         """A polished child of ``p`` by :meth:`ruined` at a random cluster with
-        3..max(4, ruin_fraction * m) clusters (a polished segment mutant when m < 5), and its
-        cost."""
+        3..max(4, min(ruin_fraction * m, max_ruin_clusters)) clusters (a polished segment
+        mutant when m < 5), and its cost."""
         if self.m < 5:
             child = self.improve(self.mutate(p), p)
             return child, self.cost(child)
-        hi = max(4, int(self.config.ruin_fraction * self.m))
+        hi = max(4, min(int(self.config.ruin_fraction * self.m), self.config.max_ruin_clusters))
         k = min(int(self.rng.integers(3, hi + 1)), self.m - 2)
         return self.ruined(p, int(self.rng.integers(0, self.m)), k)
 
