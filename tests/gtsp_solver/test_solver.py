@@ -16,9 +16,11 @@ from gtsp_solver.local_search import cluster_optimize
 from gtsp_solver.solver import (
     SolverConfig,
     _anneal,
+    _centroid_distances,
     _finish,
     _grows_from_seed,
     _Memetic,
+    _nearest_first,
     _polish,
     _prepare,
     _swap_sweep,
@@ -455,6 +457,30 @@ def test_a_stalled_lineage_starts_again_from_insertion_tours(lineage_patience: i
         assert len(fresh) <= 2 * len(ended) // (1 + lineage_patience) + 1
     else:
         assert len(fresh) == 1
+
+
+@pytest.mark.parametrize("width", [1, 5, 17, 40, 60])
+def test_nearest_first_is_the_prefix_of_a_stable_argsort_with_ties(width: int) -> None:
+    rng = np.random.default_rng(width)
+    dist = rng.integers(0, 6, size=(40, 40)).astype(np.float64)
+    np.fill_diagonal(dist, -1.0)
+    full = np.argsort(dist, axis=1, kind="stable")
+    assert np.array_equal(_nearest_first(dist, width), full[:, :width])
+
+
+def test_centroid_distances_are_those_of_the_mean_points_with_the_dummy_at_zero() -> None:
+    rng = np.random.default_rng(3)
+    pts = rng.random((30, 3)) * 50.0
+    sizes = (1, 4, 7, 2, 9, 7)
+    bounds = np.cumsum((0, *sizes))
+    instance = GtspInstance(clusters=tuple(np.arange(a, b) for a, b in itertools.pairwise(bounds)),
+                            coords=pts, closed=False)
+    model = _prepare(instance)
+    cents = np.array([model.X[a:b].mean(axis=0) for a, b in itertools.pairwise(bounds)])
+    expected = np.zeros((len(sizes) + 1, len(sizes) + 1))
+    expected[:-1, :-1] = np.linalg.norm(cents[:, None] - cents[None], axis=2)
+    assert model.dummy >= 0
+    assert np.allclose(_centroid_distances(model), expected, rtol=0, atol=1e-9)
 
 
 @pytest.mark.parametrize(("m", "fraction", "cap", "largest"),

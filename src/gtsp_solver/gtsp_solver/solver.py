@@ -337,21 +337,37 @@ def _check_reachable(instance: GtspInstance, clusters: list[np.ndarray],
 
 def _centroid_distances(model: _Model) -> np.ndarray:
     """m x m distances between cluster centroids (dummy nodes sit at distance 0 of all)."""
-    m = model.offsets.size - 1
-    n_real = model.X.shape[0]
-    cents = np.zeros((m, model.X.shape[1]))
-    real = np.ones(m, dtype=bool)
-    for c in range(m):
-        nodes = model.members[model.offsets[c]:model.offsets[c + 1]]
-        nodes = nodes[nodes < n_real]
-        if nodes.size == 0:
-            real[c] = False
-        else:
-            cents[c] = model.X[nodes].mean(axis=0)
-    dist = np.linalg.norm(cents[:, None] - cents[None], axis=2)
+    real_node = model.members < model.X.shape[0]
+    sizes = np.add.reduceat(real_node.astype(np.float64), model.offsets[:-1])
+    pts = np.zeros((model.members.size, model.X.shape[1]))
+    pts[real_node] = model.X[model.members[real_node]]
+    cents = np.add.reduceat(pts, model.offsets[:-1], axis=0) / np.maximum(sizes, 1.0)[:, None]
+    # one coordinate at a time: no m x m x dim temporary (2000 clusters: 0.41 s -> 0.05 s)
+    sq = np.zeros((cents.shape[0], cents.shape[0]))
+    for k in range(cents.shape[1]):
+        diff = cents[:, k, None] - cents[None, :, k]
+        sq += diff * diff
+    dist = np.sqrt(sq)
+    real = sizes > 0
     dist[~real, :] = 0.0
     dist[:, ~real] = 0.0
     return dist
+
+
+def _nearest_first(dist: np.ndarray, width: int) -> np.ndarray:
+    """Per row the columns of the ``width`` smallest ``dist``, smallest first and ties by
+    column: the first ``width`` columns of a stable argsort, in O(m^2) instead of
+    O(m^2 log m) (2000 clusters: 0.26 s -> 0.03 s)."""
+    rows, m = dist.shape
+    if width >= m:
+        return np.ascontiguousarray(np.argsort(dist, axis=1, kind="stable"))
+    edge = np.partition(dist, width - 1, axis=1)[:, width - 1:width]
+    below = dist < edge
+    ties = dist == edge
+    room = width - below.sum(axis=1, keepdims=True)
+    cols = np.nonzero(below | (ties & (np.cumsum(ties, axis=1) <= room)))[1].reshape(rows, width)
+    ranked = np.argsort(np.take_along_axis(dist, cols, axis=1), axis=1, kind="stable")
+    return np.ascontiguousarray(np.take_along_axis(cols, ranked, axis=1))
 
 
 class _Memetic:
@@ -374,7 +390,11 @@ class _Memetic:
         else:
             dist = cluster_distances(model.D, model.X, model.zin, model.members, model.offsets)
         np.fill_diagonal(dist, -1.0)
-        self.order = np.ascontiguousarray(np.argsort(dist, axis=1, kind="stable"))
+        self.max_ruin = max(4, min(int(config.ruin_fraction * self.m), config.max_ruin_clusters))
+        # each cluster's nearest, itself first: as many as a ruin, a region or the neighbour
+        # lists take, and the ruin_near clusters still in the tour that a reinsertion tries
+        width = max(self.max_ruin, _REGION_SIZE, config.neighbors + 1) + config.ruin_near + 1
+        self.order = _nearest_first(dist, width)
         k = min(config.neighbors, self.m - 1)
         self.nbr = np.ascontiguousarray(self.order[:, 1:k + 1])
 
@@ -466,8 +486,7 @@ class _Memetic:
         if self.m < 5:
             child = self.improve(self.mutate(p), p)
             return child, self.cost(child)
-        hi = max(4, min(int(self.config.ruin_fraction * self.m), self.config.max_ruin_clusters))
-        k = min(int(self.rng.integers(3, hi + 1)), self.m - 2)
+        k = min(int(self.rng.integers(3, self.max_ruin + 1)), self.m - 2)
         return self.ruined(p, int(self.rng.integers(0, self.m)), k)
 
     def recreate(self, p: np.ndarray, seed: int, k: int) -> np.ndarray:
