@@ -53,10 +53,11 @@ class SolverConfig:
     ignored); otherwise it is anytime and stops at ``time_limit_s`` or ``target_cost``. Each
     generation keeps the ``elite_fraction`` best, then fills the population with crossover
     children (``crossover_fraction``) or mutants (ruin-and-recreate of up to ``ruin_fraction``
-    of the clusters, at most ``max_ruin_clusters``, or a segment move), each polished by local search over ``neighbors``
-    candidate clusters and Or-opt segments up to ``max_or_opt_len`` (in the seed-tour search
-    on coordinates: none); after ``stall_generations`` without gain the population restarts
-    (keeping the best if ``keep_best_on_restart``). ``search`` picks the family:
+    of the clusters, at most ``max_ruin_clusters``, or a segment move), each polished by
+    local search over ``neighbors`` candidate clusters and Or-opt segments up to
+    ``max_or_opt_len`` (in the seed-tour search on coordinates: none); after
+    ``stall_generations`` without gain the population restarts (keeping the best if
+    ``keep_best_on_restart``). ``search`` picks the family:
     ``"population"`` of random local optima, as above, or ``"seed_tour"``, described next;
     ``"auto"`` takes the seed tour on large clusters (more than 5 nodes on average:
     viewpoints) and on 130 clusters or more. With the seed tour the local search runs CO only
