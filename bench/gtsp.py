@@ -106,7 +106,8 @@ def run_viewpoints(args: argparse.Namespace) -> int:
     if args.reference_from:
         doc = json.loads(Path(args.reference_from).read_text())
         for ref in doc["references"]:
-            earlier[ref["instance"]] = list(ref["long_run_costs"])
+            # its reference already bounds the file's own earlier references
+            earlier[ref["instance"]] = [*ref["long_run_costs"], ref["reference"]]
         for run in doc["runs"]:
             earlier.setdefault(run["instance"], []).append(run["cost"])
     print(f"viewpoint instances: {args.limit:g} s runs on {args.workers} worker(s) vs best of {args.long_runs} runs of "
