@@ -468,6 +468,23 @@ def test_nearest_first_is_the_prefix_of_a_stable_argsort_with_ties(width: int) -
     assert np.array_equal(_nearest_first(dist, width), full[:, :width])
 
 
+def test_truncated_nearest_lists_search_exactly_as_the_full_order(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """A deterministic run on 200 clusters over the truncated nearest lists (63 of 200
+    columns) ends where a run over the full order does."""
+    rng = np.random.default_rng(5)
+    pts = (rng.random((200, 1, 2)) * 100.0 + rng.normal(0.0, 2.0, (200, 6, 2))).reshape(-1, 2)
+    instance = GtspInstance(clusters=tuple(np.arange(6 * k, 6 * k + 6) for k in range(200)),
+                            coords=pts)
+    cfg = SolverConfig(seed=2, max_generations=2, population_size=6)
+    truncated = solve(instance, cfg)
+    monkeypatch.setattr("gtsp_solver.solver._nearest_first",
+                        lambda dist, width: np.argsort(dist, axis=1, kind="stable"))
+    full = solve(instance, cfg)
+    assert truncated.search == "seed_tour"
+    assert truncated.tour.nodes == full.tour.nodes
+
+
 def test_centroid_distances_are_those_of_the_mean_points_with_the_dummy_at_zero() -> None:
     rng = np.random.default_rng(3)
     pts = rng.random((30, 3)) * 50.0
