@@ -3,6 +3,8 @@
 Prints a table and writes JSON to bench/results/<name>.json. The full run of the issue is
 ``--limit 30 --seeds 3`` over all 45 instances (hours); ``--subset`` picks instances by name or
 ``n<=200``; ``--to-optimum`` stops our runs at the best known cost (time to optimum).
+``--viewpoints`` runs synthetic viewpoint instances instead, against the best of long runs of
+ours and, with the peer, PyVRP at the same limit.
 """
 
 from __future__ import annotations
@@ -25,15 +27,38 @@ ROOT = Path(__file__).resolve().parents[1]
 GTSPLIB = ROOT.parent / "shared" / "gtsplib"
 
 
-def pyvrp_solve(instance: GtspInstance, limit_s: float, seed: int) -> tuple[float, float]:
-    """Best closed-tour cost PyVRP finds with one vehicle and one required group per cluster.
+#: PyVRP takes integer distances: coordinates go to it in thousandths (millimetres for
+#: viewpoints in metres), and its tours are costed exactly on the instance.
+PEER_SCALE = 1000.0
+
+
+def peer_matrix(instance: GtspInstance) -> np.ndarray:
+    """The integer costs PyVRP gets: the cost matrix rounded, or the Euclidean distances of
+    the coordinates times ``PEER_SCALE``, rounded (built in row blocks to bound memory)."""
+    if instance.cost_matrix is not None:
+        return np.rint(instance.cost_matrix).astype(np.int64)
+    coords = np.asarray(instance.coords, dtype=np.float64)
+    n = coords.shape[0]
+    out = np.empty((n, n), dtype=np.int64)
+    for lo in range(0, n, 512):
+        block = np.linalg.norm(coords[lo:lo + 512, None, :] - coords[None, :, :], axis=2)
+        out[lo:lo + 512] = np.rint(block * PEER_SCALE)
+    return out
+
+
+def pyvrp_solve(instance: GtspInstance, limit_s: float, seed: int,
+                matrix: np.ndarray | None = None) -> tuple[float, float]:
+    """Best closed-tour cost PyVRP finds with one vehicle and one required group per cluster,
+    on ``matrix`` (default :func:`peer_matrix`), costed on the instance.
 
     The depot is a node of the smallest cluster; when that cluster has s > 1 nodes, each is
-    tried as depot with limit / s seconds. Returns (cost, seconds)."""
+    tried as depot with limit / s seconds. Returns (cost, seconds), cost inf when PyVRP
+    found no feasible tour."""
     import pyvrp
     from pyvrp.stop import MaxRuntime
 
-    matrix = np.rint(instance.cost_matrix).astype(np.int64)  # type: ignore[arg-type]
+    if matrix is None:
+        matrix = peer_matrix(instance)
     k0 = int(np.argmin([c.size for c in instance.clusters]))
     depots = instance.clusters[k0]
     others = [k for k in range(instance.n_clusters) if k != k0]
@@ -43,7 +68,7 @@ def pyvrp_solve(instance: GtspInstance, limit_s: float, seed: int) -> tuple[floa
     t0 = time.perf_counter()
     for depot in depots:
         order = [int(depot), *nodes]
-        sub = matrix[np.ix_(order, order)].copy()
+        sub = matrix[np.ix_(order, order)]
         np.fill_diagonal(sub, 0)
         locations = [pyvrp.Location(0.0, 0.0) for _ in order]
         clients = [pyvrp.Client(location=i + 1, required=False, group=group_of[i])
@@ -62,10 +87,10 @@ def pyvrp_solve(instance: GtspInstance, limit_s: float, seed: int) -> tuple[floa
         route = [order[a.idx + 1] for r in res.best.routes() for a in r if a.is_client()]
         tour = [int(depot), *route]
         instance.check_tour(tour)
-        cost = instance.tour_cost(tour)
-        if cost != res.best.distance():
-            raise RuntimeError(f"PyVRP tour cost {cost} != its distance {res.best.distance()}")
-        best = min(best, cost)
+        own = int(matrix[tour, np.roll(tour, -1)].sum())
+        if own != res.best.distance():
+            raise RuntimeError(f"PyVRP tour cost {own} != its distance {res.best.distance()}")
+        best = min(best, instance.tour_cost(tour))
     return best, time.perf_counter() - t0
 
 
@@ -114,7 +139,8 @@ def run_viewpoints(args: argparse.Namespace) -> int:
           f"{args.long_limit:g} s" + (f" and the runs of {args.reference_from}" if earlier else "")
           + f"; load average {os.getloadavg()}")
     print(f"{'instance':12s} {'reference':>10s} {'seed':>4s} {'cost':>10s} {'gap%':>7s} "
-          f"{'ttb_s':>6s} {'to_ref_s':>8s} {'cpu_s':>6s}")
+          f"{'ttb_s':>6s} {'to_ref_s':>8s} {'cpu_s':>6s}"
+          + (f" {'pyvrp':>10s} {'gap%':>7s}" if args.peer else ""))
     sizes = [tuple(int(v) for v in spec.split("x")) for spec in args.viewpoint_sizes.split(",")]
     specs = [(mm, ss, seed) for mm, ss in sizes for seed in viewpoint_seeds(mm, ss, args.instances)]
     for m, size, instance_seed in specs:
@@ -132,6 +158,7 @@ def run_viewpoints(args: argparse.Namespace) -> int:
                            "long_run_costs": long_costs,
                            "best_earlier_cost": min(before) if before else None,
                            "load_avg": os.getloadavg()})
+        matrix = peer_matrix(instance) if args.peer else None
         for seed in range(args.seeds):
             cpu0 = time.process_time()
             res = solve(instance, SolverConfig(time_limit_s=args.limit, seed=seed,
@@ -146,9 +173,15 @@ def run_viewpoints(args: argparse.Namespace) -> int:
                          "seconds": res.seconds, "cpu_s": cpu_s,
                          "generations": res.generations, "workers": args.workers,
                          "search": res.search, "load_avg": os.getloadavg()})
-            print(f"{instance.name:12s} {ref:10.3f} {seed:4d} {res.cost:10.3f} {gap:7.3f} "
-                  f"{res.time_to_best_s:6.2f} "
-                  f"{'-' if to_ref is None else f'{to_ref:.2f}':>8s} {cpu_s:6.2f}", flush=True)
+            line = (f"{instance.name:12s} {ref:10.3f} {seed:4d} {res.cost:10.3f} {gap:7.3f} "
+                    f"{res.time_to_best_s:6.2f} "
+                    f"{'-' if to_ref is None else f'{to_ref:.2f}':>8s} {cpu_s:6.2f}")
+            if args.peer:
+                peer_cost, peer_s = pyvrp_solve(instance, args.limit, seed, matrix)
+                rows[-1].update({"pyvrp_cost": peer_cost, "pyvrp_seconds": peer_s,
+                                 "pyvrp_gap_pct": 100.0 * (peer_cost / ref - 1.0)})
+                line += f" {peer_cost:10.3f} {rows[-1]['pyvrp_gap_pct']:7.3f}"
+            print(line, flush=True)
             write_partial(args.name, args, rows, references)
     summary = {"limit_s": args.limit, "workers": args.workers, "search": args.search,
                "instances": args.instances,
@@ -169,10 +202,15 @@ def run_viewpoints(args: argparse.Namespace) -> int:
 
 
 def _at_reference(rows: list[dict]) -> dict:
-    """Runs at the reference, runs, and mean and worst gap of one instance's short runs."""
+    """Runs at the reference, runs, and mean and worst gap of one instance's short runs; with
+    the peer also its mean gap and the runs where ours is at or below it."""
     gaps = [r["gap_pct"] for r in rows]
-    return {"runs_at_reference": sum(1 for g in gaps if g <= 1e-9), "runs": len(gaps),
-            "mean_gap_pct": statistics.fmean(gaps), "worst_gap_pct": max(gaps)}
+    out = {"runs_at_reference": sum(1 for g in gaps if g <= 1e-9), "runs": len(gaps),
+           "mean_gap_pct": statistics.fmean(gaps), "worst_gap_pct": max(gaps)}
+    if rows and "pyvrp_cost" in rows[0]:
+        out["pyvrp_mean_gap_pct"] = statistics.fmean(r["pyvrp_gap_pct"] for r in rows)
+        out["runs_ours_at_or_below_pyvrp"] = sum(1 for r in rows if r["cost"] <= r["pyvrp_cost"])
+    return out
 
 
 def machine() -> dict:
@@ -212,7 +250,7 @@ def main() -> int:
     parser.add_argument("--subset", default="all",
                         help="'all', 'n<=N', or comma-separated instance names")
     parser.add_argument("--peer", action=argparse.BooleanOptionalAction, default=True,
-                        help="also run PyVRP at the same limit (default on)")
+                        help="also run PyVRP at the same limit, one thread (default on)")
     parser.add_argument("--to-optimum", action="store_true",
                         help="stop our runs once the best known cost is reached")
     parser.add_argument("--name", default="gtsp", help="results file bench/results/NAME.json")
