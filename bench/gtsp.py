@@ -22,6 +22,7 @@ import numpy as np
 from gtsp_solver.instance import GtspInstance
 from gtsp_solver.solver import SEARCHES, SolverConfig, solve, warm_up
 from gtsp_solver.tsplib import read_gtsp
+from scipy.spatial.distance import cdist
 
 ROOT = Path(__file__).resolve().parents[1]
 GTSPLIB = ROOT.parent / "shared" / "gtsplib"
@@ -34,16 +35,12 @@ PEER_SCALE = 1000.0
 
 def peer_matrix(instance: GtspInstance) -> np.ndarray:
     """The integer costs PyVRP gets: the cost matrix rounded, or the Euclidean distances of
-    the coordinates times ``PEER_SCALE``, rounded (built in row blocks to bound memory)."""
+    the coordinates times ``PEER_SCALE``, rounded."""
     if instance.cost_matrix is not None:
         return np.rint(instance.cost_matrix).astype(np.int64)
-    coords = np.asarray(instance.coords, dtype=np.float64)
-    n = coords.shape[0]
-    out = np.empty((n, n), dtype=np.int64)
-    for lo in range(0, n, 512):
-        block = np.linalg.norm(coords[lo:lo + 512, None, :] - coords[None, :, :], axis=2)
-        out[lo:lo + 512] = np.rint(block * PEER_SCALE)
-    return out
+    dist = cdist(instance.coords, instance.coords)
+    dist *= PEER_SCALE
+    return np.rint(dist, out=dist).astype(np.int64)
 
 
 def pyvrp_solve(instance: GtspInstance, limit_s: float, seed: int,
