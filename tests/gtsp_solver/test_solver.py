@@ -144,6 +144,8 @@ def test_reaches_best_known_on_gtsplib_40d198(gtsplib: Path) -> None:
                                    {"co_window": -1}, {"ruin_near": -1},
                                    {"anneal_fraction": 1.0}, {"anneal_temperature": 0.0},
                                    {"polish_fraction": 1.0}, {"workers": 0},
+                                   {"assembly_fraction": 1.0}, {"assembly_fraction": -0.1},
+                                   {"anneal_fraction": 0.6, "assembly_fraction": 0.3},
                                    {"lineage_patience": -1}, {"swap_fraction": 1.5},
                                    {"search": "tabu"}])
 def test_config_rejects_bad_values(field: dict[str, object]) -> None:
@@ -207,7 +209,7 @@ def test_search_family_follows_the_config_and_each_reaches_brute_force(
         assert result.cost == pytest.approx(optimum), (search, family)
 
 
-@pytest.mark.parametrize("anneal_fraction", [0.0, 0.7])
+@pytest.mark.parametrize("anneal_fraction", [0.0, 0.45])
 def test_large_clusters_take_the_seeded_path_and_reach_the_optimum(
         anneal_fraction: float) -> None:
     instance = _large_cluster_instance(5)
@@ -260,7 +262,7 @@ def test_timed_polish_on_two_workers_walks_a_local_optimum_down_to_the_optimum(s
 
 def test_annealed_phase_is_deterministic_for_a_seed() -> None:
     instance = _large_cluster_instance(9)
-    cfg = SolverConfig(max_generations=4, population_size=5, seed=3, anneal_fraction=0.9)
+    cfg = SolverConfig(max_generations=4, population_size=5, seed=3)
     a = solve(instance, cfg)
     b = solve(instance, cfg)
     instance.check_tour(a.tour.nodes)
@@ -528,9 +530,11 @@ def test_ruins_take_a_share_of_the_clusters_up_to_the_cap(m: int, fraction: floa
 
 def test_polish_sweep_improves_a_short_run_deterministically() -> None:
     """A generation budget's polish is deterministic with one worker or two, and takes a run
-    that ended above the best tour (seed 3: 31.03 before the sweep) lower."""
+    that ended above the best tour (seed 3: 31.03 before the sweep, annealing for 0.8 of the
+    budget without assembly) lower."""
     instance = _large_cluster_instance(3, m=14)
-    cfg = {"max_generations": 1, "population_size": 4, "seed": 3}
+    cfg = {"max_generations": 1, "population_size": 4, "seed": 3, "anneal_fraction": 0.8,
+           "assembly_fraction": 0.0}
     plain = solve(instance, SolverConfig(polish_fraction=0.0, **cfg))  # type: ignore[arg-type]
     polished = solve(instance, SolverConfig(**cfg))  # type: ignore[arg-type]
     instance.check_tour(polished.tour.nodes)

@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from gtsp_solver.construction import insertion_tour
+from gtsp_solver.edge_assembly import ab_cycles, assembled_local_search
 from gtsp_solver.errors import InfeasibleError
 from gtsp_solver.focused_search import (
     changed_clusters,
@@ -68,14 +69,19 @@ class SolverConfig:
     mean edges, see ``_anneal``; ``swap_fraction`` of their children are swap kicks of two
     near clusters, the others ruins), each ended after ``anneal_patience`` children without
     gain on its own best (0: one trajectory), and the restarts that cross the trajectories
-    over begin anew after ``lineage_patience`` of them without gain (0: never), before the
-    population takes over from their bests; with ``two_opt_repick`` the local search also
+    over begin anew after ``lineage_patience`` of them without gain (0: never); the next
+    ``assembly_fraction`` (with ``max_generations``: that fraction of it in generations; 0:
+    none) recombines the trajectories' bests by edge assembly (see ``_assemble``), before the
+    population takes over from what that leaves; with ``two_opt_repick`` the local search also
     tries 2-opt moves that re-pick the nodes at both ends of the reversed segment, and the
     last ``polish_fraction`` of the time (with ``max_generations``: one pass over the
     clusters; 0: never) kicks the best tour by swapping near clusters, then sweeps it with
     regional annealed walks (see ``_polish``). With the defaults a time limit leaves the
-    population nothing between the two (on 150 x 100 viewpoints at 1 s, 0.1 of population and
-    0.1 of polish left 15 of 32 runs at the best known, 0.2 of polish 19). ``workers`` threads
+    population only what the assembly does not use (on 150 x 100 viewpoints at 1 s, 0.1 of
+    population and 0.1 of polish left 15 of 32 runs at the best known, 0.2 of polish 19; on
+    six instances of 100 and 150 clusters, 16 seeds, annealing for 0.8 of the time left 40
+    of 96 runs at the best known, 0.55 and 0.25 of assembly 50, 0.45 and 0.35 55, 0.4 and
+    0.45 with 0.15 of polish 36, 0.65 and 0.15 50). ``workers`` threads
     run trajectories and make children side by side (the kernels release the GIL); each has
     its own random stream, so a generation budget stays deterministic, and ``workers=1`` is
     the sequential search.
@@ -96,7 +102,8 @@ class SolverConfig:
     mutation: str = "ruin"
     co_window: int = 3
     ruin_near: int = 12
-    anneal_fraction: float = 0.8
+    anneal_fraction: float = 0.45
+    assembly_fraction: float = 0.35
     anneal_temperature: float = 0.04
     anneal_patience: int = 30
     lineage_patience: int = 6
@@ -149,6 +156,13 @@ class SolverConfig:
             raise ValueError(f"lineage_patience must be >= 0, got {self.lineage_patience}")
         if not 0.0 <= self.polish_fraction < 1.0:
             raise ValueError(f"polish_fraction must be in [0, 1), got {self.polish_fraction}")
+        if not 0.0 <= self.assembly_fraction < 1.0:
+            raise ValueError(f"assembly_fraction must be in [0, 1), got "
+                             f"{self.assembly_fraction}")
+        if self.anneal_fraction + self.assembly_fraction + self.polish_fraction > 1.0 + 1e-9:
+            raise ValueError("anneal_fraction + assembly_fraction + polish_fraction must be "
+                             f"<= 1, got {self.anneal_fraction} + {self.assembly_fraction} + "
+                             f"{self.polish_fraction}")
         if self.workers < 1:
             raise ValueError(f"workers must be >= 1, got {self.workers}")
         if self.search not in SEARCHES:
@@ -223,6 +237,11 @@ _REGION_CHILDREN = 25
 _REGION_SIZE = 15
 _REGION_RUIN = range(3, 16)
 _REGION_TEMPERATURE = 0.1
+
+#: The EAX phase (see ``_assemble``): children per pair of members (one AB-cycle each), and
+#: generations without a replacement after which it ends.
+_ASSEMBLY_CHILDREN = 30
+_ASSEMBLY_PATIENCE = 5
 
 
 @dataclasses.dataclass
@@ -530,6 +549,25 @@ class _Memetic:
         a = int(self.rng.integers(0, self.m))
         return self.swapped(p, a, int(self.nbr[a, self.rng.integers(0, self.nbr.shape[1])]))
 
+    def assembled(self, a: np.ndarray, b: np.ndarray, a_cost: float, until: float | None
+                  ) -> tuple[np.ndarray, float]:
+        """The best of up to ``_ASSEMBLY_CHILDREN`` EAX-single children of ``a`` with ``b``
+        (see :mod:`gtsp_solver.edge_assembly`), one per AB-cycle drawn at random, each polished
+        by the focused local search (until ``until``), or (a, a_cost) if none is better."""
+        mo = self.model
+        verts, starts = ab_cycles(a, b, mo.cluster_of, self.m, self.rng.random(4 * self.m))
+        best_t, best_c = a, a_cost
+        for k in self.rng.permutation(starts.size - 1)[:_ASSEMBLY_CHILDREN]:
+            if until is not None and time.perf_counter() >= until:
+                break
+            child, cost = assembled_local_search(
+                mo.D, mo.X, mo.XM, mo.zin, a, b, verts[starts[k]:starts[k + 1]], mo.members,
+                mo.offsets, mo.cluster_of, self.nbr, mo.nearest, self.nbr, mo.eps,
+                self.or_opt_len, self.config.co_window, self.config.two_opt_repick)
+            if cost < best_c - mo.eps:
+                best_t, best_c = child, float(cost)
+        return best_t, best_c
+
     def near_pairs(self) -> np.ndarray:
         """Each unordered pair of a cluster and one of its ``neighbors`` nearest, once, in a
         random order (rows of two)."""
@@ -672,6 +710,55 @@ def _anneal(run: _Memetic, t: np.ndarray | None, t0: float, budget: int | None,
             best_t, best_c = t, c
             with _TRACE_LOCK:
                 trace.append((time.perf_counter() - t0, best_c))
+
+
+def _assemble(workers: _Workers, pop: list[np.ndarray], until: float | None,
+              generations: int | None, target: float, t0: float,
+              trace: list[tuple[float, float]]) -> tuple[list[np.ndarray], list[float]]:
+    """GA-EAX (Nagata and Kobayashi 2013) over the trajectories' bests: each generation pairs
+    every member with the next in a random order and replaces it by its best EAX child
+    (``assembled``) if that is cheaper and no other member has its cost; until ``until``,
+    ``generations``, ``target`` or ``_ASSEMBLY_PATIENCE`` generations without a replacement.
+    The workers take the pairs in turn, each with its own random stream, and the generation
+    is applied when all are done, so that a generation budget stays deterministic.
+
+    Independent trajectories end in near-equal, structurally distant funnels that no ruin,
+    swap or fragment crossover links, but together their cluster edges hold the best known
+    tour's (on 150 x 100 viewpoints, all 151 of them in the ends of 16 runs that missed it).
+    Offline, from the lineage bests of three 4 s runs on each of two such instances (two
+    seeds each), this phase reached the best known tour in 8 of 12 trials and the runs
+    themselves in none. Returns the members and their costs."""
+    run = workers.runs[0]
+    eps = run.model.eps
+    width = len(workers.runs)
+    costs = [run.cost(t) for t in pop]
+    best_c = min(costs)
+    idle = 0
+    done = 0
+    while idle < _ASSEMBLY_PATIENCE and best_c > target:
+        if (generations is not None and done >= generations) or (
+                until is not None and time.perf_counter() >= until):
+            break
+        order = run.rng.permutation(len(pop)).tolist()
+        pairs = [(order[i], order[(i + 1) % len(order)]) for i in range(len(order))]
+
+        def children(r: _Memetic, pairs: list[tuple[int, int]] = pairs
+                     ) -> list[tuple[int, np.ndarray, float]]:
+            return [(i, *r.assembled(pop[i], pop[j], costs[i], until))
+                    for i, j in pairs[r.worker::width]]
+
+        replaced = 0
+        for outcome in workers.each(children):
+            for i, child, c in outcome:
+                if c < costs[i] - eps and all(abs(c - o) > eps for o in costs):
+                    pop[i], costs[i] = child, c
+                    replaced += 1
+        done += 1
+        idle = 0 if replaced else idle + 1
+        if min(costs) < best_c - eps:
+            best_c = min(costs)
+            trace.append((time.perf_counter() - t0, best_c))
+    return pop, costs
 
 
 #: One step of the polish: (run, tour, cost, item) -> the best tour it found and its cost.
@@ -839,6 +926,7 @@ def _search(instance: GtspInstance, model: _Model, workers: _Workers, t0: float)
     # random tours
     grow_from_seed = model.seed_tour
     polish = grow_from_seed and cfg.polish_fraction > 0
+    assemble = grow_from_seed and cfg.assembly_fraction > 0 and model.offsets.size - 1 >= 5
     deadline = t0 + cfg.time_limit_s * (1.0 - cfg.polish_fraction if polish else 1.0)
     for r in workers.runs:
         r.focused = grow_from_seed
@@ -869,6 +957,16 @@ def _search(instance: GtspInstance, model: _Model, workers: _Workers, t0: float)
             if all(abs(other_c - k) > model.eps for k in kept):
                 others.append(other_t)
                 kept.append(other_c)
+        if assemble and others:
+            until = (None if cfg.max_generations is not None else
+                     t0 + cfg.time_limit_s * (cfg.anneal_fraction + cfg.assembly_fraction))
+            gens = (None if cfg.max_generations is None
+                    else round(cfg.assembly_fraction * cfg.max_generations))
+            pop, costs = _assemble(workers, [best_t, *others[:cfg.population_size - 1]], until,
+                                   gens, target, t0, trace)
+            ranked = np.argsort(costs, kind="stable")
+            best_t, best_c = pop[ranked[0]], costs[ranked[0]]
+            others = [pop[i] for i in ranked[1:]]
 
     def out_of_budget() -> bool:
         if cfg.max_generations is not None:
@@ -938,18 +1036,27 @@ def _search_name(model: _Model) -> str:
 def warm_up() -> None:
     """Compile (or load from cache) the numba kernels on tiny instances: the population search
     over a matrix and over coordinates, the seed-tour search over a matrix, and over 3D
-    clusters large enough for the don't-look-bit search, with a fixed start."""
+    clusters large enough for the don't-look-bit search, with a fixed start; and the edge
+    assembly of both seed-tour searches, which budgets this small may not reach."""
     rng = np.random.default_rng(0)
     pts = rng.random((16, 2))
     clusters = tuple(np.arange(2 * k, 2 * k + 2) for k in range(8))
     matrix = np.floor(100.0 * np.linalg.norm(pts[:, None] - pts[None], axis=2))
     cfg = SolverConfig(max_generations=2, population_size=4)
     solve(GtspInstance(clusters=clusters, coords=pts), cfg)
+    on_matrix = GtspInstance(clusters=clusters, cost_matrix=matrix, integral=True)
     for search in ("population", "seed_tour"):
-        solve(GtspInstance(clusters=clusters, cost_matrix=matrix, integral=True),
-              dataclasses.replace(cfg, search=search))
+        solve(on_matrix, dataclasses.replace(cfg, search=search))
     views = rng.random((6 * _SEED_CLUSTER_SIZE * 2 + 1, 3))
     big = tuple(np.arange(2 * _SEED_CLUSTER_SIZE * k, 2 * _SEED_CLUSTER_SIZE * (k + 1))
                 for k in range(6))
-    solve(GtspInstance(clusters=(*big, np.array([views.shape[0] - 1])), coords=views,
-                       start=views.shape[0] - 1), cfg)
+    seeded = GtspInstance(clusters=(*big, np.array([views.shape[0] - 1])), coords=views,
+                          start=views.shape[0] - 1)
+    solve(seeded, cfg)
+    for instance, search in ((on_matrix, "seed_tour"), (seeded, "auto")):
+        run = _Memetic(_prepare(instance, search), cfg)
+        run.focused = True
+        a = run.improve(run.seed_tour())
+        b = a.copy()
+        b[[1, 3]] = b[[3, 1]]
+        run.assembled(a, b, run.cost(a), None)
