@@ -46,7 +46,8 @@ def _add_solver_arguments(parser: argparse.ArgumentParser, default_limit_s: floa
                         help="solver threads, one per core to give it (default 1)")
     parser.add_argument("--search", choices=SEARCHES, default="auto",
                         help="search family: a population of random local optima, or a seed "
-                             "tour annealed by ruin and recreate; auto takes the seed tour "
+                             "tour annealed by ruin and recreate, its trajectories' bests then "
+                             "recombined by edge assembly; auto takes the seed tour "
                              "when clusters average more than 5 nodes or number 130 or more "
                              "(default auto)")
 

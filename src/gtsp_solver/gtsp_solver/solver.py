@@ -1,7 +1,10 @@
 """Memetic GTSP solver in the line of Gutin and Karapetyan (2010): a small population of
 locally optimal tours, recombined by a fragment crossover and mutated by segment moves, each
 child polished by :func:`gtsp_solver.local_search.local_search`; the population restarts when
-it stalls. Anytime with a time limit; deterministic for a seed and a generation budget.
+it stalls. On large clusters or many of them the search instead grows from a seed tour:
+annealed ruin-and-recreate trajectories (GLNS-like), their bests recombined by edge assembly
+(:mod:`gtsp_solver.edge_assembly`), and a polish of the best. Anytime with a time limit;
+deterministic for a seed and a generation budget.
 """
 
 from __future__ import annotations
