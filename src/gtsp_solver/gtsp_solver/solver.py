@@ -929,7 +929,7 @@ def _search(instance: GtspInstance, model: _Model, workers: _Workers, t0: float)
     # random tours
     grow_from_seed = model.seed_tour
     polish = grow_from_seed and cfg.polish_fraction > 0
-    assemble = grow_from_seed and cfg.assembly_fraction > 0 and model.offsets.size - 1 >= 5
+    assemble = grow_from_seed and cfg.assembly_fraction > 0 and run.m >= 5
     deadline = t0 + cfg.time_limit_s * (1.0 - cfg.polish_fraction if polish else 1.0)
     for r in workers.runs:
         r.focused = grow_from_seed
