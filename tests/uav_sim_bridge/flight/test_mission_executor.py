@@ -58,14 +58,19 @@ def test_pause_holds_position_and_resume_finishes_the_flight(
             while ex.state is not FlightState.PAUSED:
                 assert time.monotonic() < deadline, ex.status()
                 time.sleep(0.05)
-            # The vehicle brakes onto the frozen setpoint (on the trajectory), then stays there.
-            while np.linalg.norm(ap.telemetry().velocity_map_mps) > 0.05:
-                assert time.monotonic() < deadline, ap.telemetry()
+            # The vehicle brakes onto the frozen setpoint (on the trajectory), then stays there. A
+            # vehicle that overshot passes zero velocity on its way back, so "slow" alone is not "held".
+            held_tau = ex.status().trajectory_time_s
+            frozen = short_plan.trajectory.sample(held_tau)[0]
+            while True:
+                tel = ap.telemetry()
+                if np.linalg.norm(tel.velocity_map_mps) < 0.05 and np.linalg.norm(tel.position_map_m - frozen) < 0.2:
+                    break
+                assert time.monotonic() < deadline, (tel, frozen)
                 time.sleep(0.05)
-            held_tau, held_pos = ex.status().trajectory_time_s, ap.telemetry().position_map_m
             time.sleep(1.0)
             assert ex.status().trajectory_time_s == held_tau
-            assert np.linalg.norm(ap.telemetry().position_map_m - held_pos) < 0.2
+            assert np.linalg.norm(ap.telemetry().position_map_m - frozen) < 0.2
             assert ex.resume()[0]
             status = ex.wait(60)
     assert status.state is FlightState.LANDED, status
