@@ -431,7 +431,7 @@ def test_swap_sweep_kicks_a_local_optimum_to_the_optimum(instance_seed: int,
     assert timed_c == pytest.approx(optimum)
 
 
-@pytest.mark.parametrize("lineage_patience", [0, 2])
+@pytest.mark.parametrize("lineage_patience", [0, 1, 2])
 def test_a_stalled_lineage_starts_again_from_insertion_tours(lineage_patience: int) -> None:
     """Without lineages every restart after the second crosses over the best trajectory;
     with them, trajectories that stop gaining on the lineage's best begin a new one from

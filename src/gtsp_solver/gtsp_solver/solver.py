@@ -109,7 +109,7 @@ class SolverConfig:
     assembly_fraction: float = 0.35
     anneal_temperature: float = 0.04
     anneal_patience: int = 30
-    lineage_patience: int = 6
+    lineage_patience: int = 1
     swap_fraction: float = 0.1
     two_opt_repick: bool = True
     polish_fraction: float = 0.2
@@ -651,7 +651,12 @@ def _anneal(run: _Memetic, t: np.ndarray | None, t0: float, budget: int | None,
     again: on 100 x 60 viewpoints the trajectories of a 1 s run ended at one tour 0.0345%
     above the best known, over and over, from the tenth of about 90, in three workers of four.
     After ``lineage_patience`` trajectories without gain on its best the lineage ends, and a
-    new one starts from insertion tours (0: one lineage). Returns the best tour and cost and
+    new one starts from insertion tours (0: one lineage). The edge assembly that follows
+    recombines the trajectories' bests better than a lineage does, and wants them apart: at
+    1 s on three instances of 150 x 100 viewpoints (seeds 8-39, 96 runs), ending a lineage
+    after one trajectory without gain left 32 runs at the best known and a mean gap of
+    0.15%, after six 24 and 0.24%, with no crossover restarts at all 31 and 0.13%; so the
+    default is one. Returns the best tour and cost and
     each trajectory's best tour and cost (the population seeds); appends the improvements to
     ``trace``. Without ``t`` it starts from a new insertion tour.
     """
