@@ -656,9 +656,11 @@ def _anneal(run: _Memetic, t: np.ndarray | None, t0: float, budget: int | None,
     1 s on three instances of 150 x 100 viewpoints (seeds 8-39, 96 runs), ending a lineage
     after one trajectory without gain left 32 runs at the best known and a mean gap of
     0.15%, after six 24 and 0.24%, with no crossover restarts at all 31 and 0.13%; so the
-    default is one. Returns the best tour and cost and
-    each trajectory's best tour and cost (the population seeds); appends the improvements to
-    ``trace``. Without ``t`` it starts from a new insertion tour.
+    default is one.
+
+    Returns the best tour and cost and each trajectory's best tour and cost (the population
+    seeds); appends the improvements to ``trace``. Without ``t`` it starts from a new
+    insertion tour.
     """
     if t is None:
         t = run.improve(run.seed_tour())
