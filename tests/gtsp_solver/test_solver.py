@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import math
 import time
@@ -63,6 +64,23 @@ def test_tiny_instances_match_brute_force(symmetric: bool, closed: bool, start: 
         result = solve(instance, FAST)
         instance.check_tour(result.tour.nodes)
         assert result.cost == brute_force(instance), seed
+
+
+@pytest.mark.parametrize("search", ["population", "seed_tour"])
+@pytest.mark.parametrize(("closed", "start"), [(True, False), (False, False), (False, True)])
+def test_negative_costs_match_brute_force(search: str, closed: bool, start: bool) -> None:
+    """A matrix with negative costs (a reward for some edges) is solved exactly: a cluster's
+    cheapest edge below zero once put it among its own neighbours and the search cycled."""
+    for seed in range(4):
+        instance = random_instance(seed, 4, 3, symmetric=False, closed=closed, start=start)
+        matrix = instance.cost_matrix.copy()
+        rng = np.random.default_rng(seed)
+        matrix[rng.random(matrix.shape) < 0.2] -= 200.0
+        rewarded = GtspInstance(clusters=instance.clusters, cost_matrix=matrix,
+                                start=instance.start, closed=closed, integral=True)
+        result = solve(rewarded, dataclasses.replace(FAST, search=search, seed=seed))
+        rewarded.check_tour(result.tour.nodes)
+        assert result.cost == brute_force(rewarded) == result.trace[-1][1], seed
 
 
 def test_every_cluster_visited_once_on_random_instances() -> None:

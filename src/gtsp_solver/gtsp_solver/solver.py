@@ -249,7 +249,9 @@ _ASSEMBLY_PATIENCE = 5
 
 @dataclasses.dataclass
 class _Model:
-    """Arrays the numba kernels work on (start cluster reduced, open tours made closed)."""
+    """Arrays the numba kernels work on (start cluster reduced, open tours made closed, a
+    matrix shifted to costs of at least zero), and ``offset``: how much more every tour
+    costs there than in the instance."""
 
     D: np.ndarray | None
     X: np.ndarray
@@ -263,6 +265,7 @@ class _Model:
     eps: float
     nearest: np.ndarray
     seed_tour: bool
+    offset: float = 0.0
 
     def private(self) -> _Model:
         """The same model with its own arrays: worker threads that share an array also share
@@ -313,6 +316,15 @@ def _prepare(instance: GtspInstance, search: str = "auto") -> _Model:
         scale = float(np.linalg.norm(span))
     if dummy >= 0:
         clusters.append(np.array([dummy], dtype=np.int64))
+    offset = 0.0
+    if D is not None and D.size:
+        np.fill_diagonal(D, 0.0)  # no tour has an edge from a node to itself
+    if D is not None and D.size and D.min() < 0.0:
+        # a tour has one edge per cluster, so a shift of every cost moves all tours alike;
+        # the kernels' bounds, neighbour ranks and annealing temperatures want costs >= 0
+        shift = -float(D.min())
+        D += shift
+        offset = shift * len(clusters)
     sizes = np.array([c.size for c in clusters], dtype=np.int64)
     offsets = np.zeros(len(clusters) + 1, dtype=np.int64)
     np.cumsum(sizes, out=offsets[1:])
@@ -331,7 +343,7 @@ def _prepare(instance: GtspInstance, search: str = "auto") -> _Model:
     nearest = np.full((X.shape[0], len(clusters)) if cache else (0, 0), -1.0, dtype=XM.dtype)
     return _Model(D=None if D is None else np.ascontiguousarray(D), X=X, XM=XM, zin=zin,
                   members=members, offsets=offsets, cluster_of=cluster_of, dummy=dummy, big=big,
-                  eps=eps, nearest=nearest, seed_tour=seed_tour)
+                  eps=eps, nearest=nearest, seed_tour=seed_tour, offset=offset)
 
 
 def _member_coords(X: np.ndarray, members: np.ndarray) -> np.ndarray:
@@ -412,7 +424,10 @@ class _Memetic:
             dist = _centroid_distances(model)
         else:
             dist = cluster_distances(model.D, model.X, model.zin, model.members, model.offsets)
-        np.fill_diagonal(dist, -1.0)
+        # each cluster its own nearest, below any cost (a matrix may have negative ones): a
+        # cluster among its own neighbours would make 2-opt reverse the whole tour, which on
+        # asymmetric costs cycles
+        np.fill_diagonal(dist, -np.inf)
         self.max_ruin = max(4, min(int(config.ruin_fraction * self.m), config.max_ruin_clusters))
         # each cluster's nearest, itself first: as many as a ruin, a region or the neighbour
         # lists take, and the ruin_near clusters still in the tour that a reinsertion tries
@@ -930,7 +945,7 @@ def _search(instance: GtspInstance, model: _Model, workers: _Workers, t0: float)
     """The memetic of :func:`solve` over its prepared model, with the runs of ``workers``."""
     run = workers.runs[0]
     cfg = run.config
-    target = -math.inf if cfg.target_cost is None else cfg.target_cost
+    target = -math.inf if cfg.target_cost is None else cfg.target_cost + model.offset
     # the seed-tour search (by default on large or many clusters, where local search from
     # scratch is dear): the population grows from a seed tour by ruin and recreate, not from
     # random tours
@@ -1032,7 +1047,7 @@ def _search(instance: GtspInstance, model: _Model, workers: _Workers, t0: float)
     if not math.isfinite(tour.cost) or (math.isfinite(model.big) and tour.cost >= model.big):
         raise InfeasibleError("no tour of finite cost found: some clusters cannot be linked")
     seconds = time.perf_counter() - t0
-    trace = _monotone(trace)
+    trace = [(when, cost - model.offset) for when, cost in _monotone(trace)]
     return SolveResult(tour=tour, cost=tour.cost, seconds=seconds, time_to_best_s=trace[-1][0],
                        generations=generations, restarts=restarts - 1 if restarts else 0,
                        search=_search_name(model), trace=tuple(trace))
