@@ -123,6 +123,19 @@ def test_duplicate_nodes_are_fine() -> None:
     assert result.cost == pytest.approx(brute_force(instance))
 
 
+@pytest.mark.parametrize("search", ["population", "seed_tour"])
+@pytest.mark.parametrize("budget", [{"max_generations": 3}, {"time_limit_s": 0.2}])
+def test_tours_of_zero_cost_end_the_search(search: str, budget: dict) -> None:
+    """Every viewpoint at one spot: each tour costs nothing, the first is optimal, and the
+    annealing (whose temperature scales with the tour's cost) is not entered."""
+    clusters = tuple(np.arange(6 * k, 6 * k + 6) for k in range(7))
+    for instance in (GtspInstance(clusters=clusters, coords=np.zeros((42, 3))),
+                     GtspInstance(clusters=clusters, cost_matrix=np.zeros((42, 42)))):
+        result = solve(instance, SolverConfig(search=search, population_size=4, **budget))
+        instance.check_tour(result.tour.nodes)
+        assert result.cost == 0.0 and result.trace == ((result.trace[0][0], 0.0),)
+
+
 def test_cluster_with_no_reachable_node_raises() -> None:
     matrix = np.ones((4, 4))
     matrix[:, 3] = np.inf

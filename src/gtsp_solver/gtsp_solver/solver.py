@@ -807,13 +807,13 @@ def _in_rounds(workers: _Workers, step: _Step, items: list, t: np.ndarray, c: fl
     eps = workers.runs[0].model.eps
     width = len(workers.runs)
     for at in range(0, len(items), width):
+        if c <= target:
+            break
         best_t, best_c = min(workers.each(_step_in_round, step, t, c, items[at:at + width]),
                              key=lambda o: o[1])
         if best_c < c - eps:
             t, c = best_t, best_c
             trace.append((time.perf_counter() - t0, c))
-        if c <= target:
-            break
     return t, c
 
 
@@ -945,7 +945,9 @@ def _search(instance: GtspInstance, model: _Model, workers: _Workers, t0: float)
     """The memetic of :func:`solve` over its prepared model, with the runs of ``workers``."""
     run = workers.runs[0]
     cfg = run.config
-    target = -math.inf if cfg.target_cost is None else cfg.target_cost + model.offset
+    # the kernels' costs are at least zero, so a tour of cost zero is optimal (and leaves the
+    # annealing no temperature)
+    target = max(0.0, -math.inf if cfg.target_cost is None else cfg.target_cost + model.offset)
     # the seed-tour search (by default on large or many clusters, where local search from
     # scratch is dear): the population grows from a seed tour by ruin and recreate, not from
     # random tours
