@@ -30,8 +30,9 @@ class GtspInstance:
     """Clusters of node indices (0-based) with either a cost matrix or coordinates.
 
     ``cost_matrix[i, j]`` is the cost of travelling from node i to node j (asymmetric and
-    negative allowed, ``inf`` means unreachable). Without a matrix, costs are Euclidean distances between rows of
-    ``coords`` (2D or 3D, computed on the fly so large viewpoint sets need no n x n matrix).
+    negative allowed, ``inf`` means unreachable). Without a matrix, costs are Euclidean
+    distances between rows of ``coords`` (2D or 3D, computed on the fly so large viewpoint
+    sets need no n x n matrix).
     ``start`` is a node that the tour must begin at (its cluster is then reduced to it);
     ``closed=False`` drops the return edge to the first node.
     """

@@ -318,13 +318,14 @@ def _prepare(instance: GtspInstance, search: str = "auto") -> _Model:
         clusters.append(np.array([dummy], dtype=np.int64))
     offset = 0.0
     if D is not None and D.size:
-        np.fill_diagonal(D, 0.0)  # no tour has an edge from a node to itself
-    if D is not None and D.size and D.min() < 0.0:
-        # a tour has one edge per cluster, so a shift of every cost moves all tours alike;
-        # the kernels' bounds, neighbour ranks and annealing temperatures want costs >= 0
-        shift = -float(D.min())
-        D += shift
-        offset = shift * len(clusters)
+        # a tour has one edge per cluster and none from a node to itself, so a shift of every
+        # cost moves all tours alike; the kernels' bounds, neighbour ranks and annealing
+        # temperatures want costs >= 0
+        np.fill_diagonal(D, 0.0)
+        if D.min() < 0.0:
+            shift = -float(D.min())
+            D += shift
+            offset = shift * len(clusters)
     sizes = np.array([c.size for c in clusters], dtype=np.int64)
     offsets = np.zeros(len(clusters) + 1, dtype=np.int64)
     np.cumsum(sizes, out=offsets[1:])
