@@ -322,10 +322,10 @@ def _prepare(instance: GtspInstance, search: str = "auto") -> _Model:
         # cost moves all tours alike; the kernels' bounds, neighbour ranks and annealing
         # temperatures want costs >= 0
         np.fill_diagonal(D, 0.0)
-        if D.min() < 0.0:
-            shift = -float(D.min())
-            D += shift
-            offset = shift * len(clusters)
+        low = float(D.min())
+        if low < 0.0:
+            D -= low
+            offset = -low * len(clusters)
     sizes = np.array([c.size for c in clusters], dtype=np.int64)
     offsets = np.zeros(len(clusters) + 1, dtype=np.int64)
     np.cumsum(sizes, out=offsets[1:])
@@ -948,7 +948,7 @@ def _search(instance: GtspInstance, model: _Model, workers: _Workers, t0: float)
     cfg = run.config
     # the kernels' costs are at least zero, so a tour of cost zero is optimal (and leaves the
     # annealing no temperature)
-    target = max(0.0, -math.inf if cfg.target_cost is None else cfg.target_cost + model.offset)
+    target = 0.0 if cfg.target_cost is None else max(0.0, cfg.target_cost + model.offset)
     # the seed-tour search (by default on large or many clusters, where local search from
     # scratch is dear): the population grows from a seed tour by ruin and recreate, not from
     # random tours
