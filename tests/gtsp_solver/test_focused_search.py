@@ -137,14 +137,16 @@ def test_focused_search_with_repick_leaves_no_gaining_repick_move() -> None:
     bwd = np.empty(30)
     fs._refresh(model.D, model.X, model.zin, opt, model.cluster_of, pos, fwd, bwd)
     ends = np.empty((2, 2 * run.nbr.shape[1]), dtype=np.int64)
-    work = np.empty((2, 12))
+    work = np.empty((3, 12))
     edges = np.empty((2, 1), dtype=np.int64)
+    no_cache = np.zeros((0, 0), model.XM.dtype)
     for p in range(30):
-        trial = opt.copy()
-        assert not fs._try_two_opt_repick(model.D, model.X, model.XM, model.zin, trial, p,
-                                          model.members, model.offsets, model.cluster_of,
-                                          run.nbr, pos.copy(), fwd.copy(), bwd.copy(), model.eps,
-                                          dirty.copy(), ends, work, edges)
+        for nearest in (model.nearest, no_cache):
+            trial = opt.copy()
+            assert not fs._try_two_opt_repick(model.D, model.X, model.XM, model.zin, trial, p,
+                                              model.members, model.offsets, model.cluster_of,
+                                              run.nbr, pos.copy(), fwd.copy(), bwd.copy(),
+                                              model.eps, dirty.copy(), ends, work, edges, nearest)
 
 
 def test_swap_kick_exchanges_two_clusters_and_searches_again() -> None:

@@ -164,6 +164,62 @@ def test_window_optimization_on_coordinates_with_a_free_return_to_start() -> Non
                                                   abs=1e-12)
 
 
+def _window_cost(model, t: np.ndarray, a: int, w: int) -> float:  # type: ignore[no-untyped-def]
+    """Kernel cost of the walk from t[a - 1] through t[a..a+w-1] to t[a + w] (cyclic)."""
+    m = t.size
+    walk = np.array([t[(a + k) % m] for k in range(-1, w + 1)])
+    return float(sum(ls.edge_cost(model.D, model.X, model.zin, walk[k], walk[k + 1])
+                     for k in range(w + 1)))
+
+
+def test_bounded_best_path_finds_every_walk_below_its_bound() -> None:
+    instance = _blobs(7, 12, 30, 3, start=False)
+    model = _prepare(instance)
+    rng = np.random.default_rng(3)
+    work = np.empty((1, 30), model.XM.dtype)
+    layers = np.empty((12, 30), model.XM.dtype)
+    path = np.empty(12, dtype=np.int64)
+    pruned = np.empty(12, dtype=np.int64)
+    for _ in range(20):
+        t = np.array([rng.choice(instance.clusters[k]) for k in rng.permutation(12)])
+        for a, w in ((0, 2), (3, 5), (9, 8), (5, 11)):
+            left, right = t[(a - 1) % 12], t[(a + w) % 12]
+            before = _window_cost(model, t, a, w)
+            best = ls.best_path(model.D, model.X, model.XM, model.zin, t, a, w, left, right,
+                                model.members, model.offsets, model.cluster_of, work, layers,
+                                path, np.inf)
+            cost = ls.best_path(model.D, model.X, model.XM, model.zin, t, a, w, left, right,
+                                model.members, model.offsets, model.cluster_of, work, layers,
+                                pruned, before * 1.0001)
+            assert best <= before * (1 + 1e-6)
+            assert cost == pytest.approx(best, rel=1e-6)
+
+
+@pytest.mark.parametrize("start", [True, False])
+def test_window_optimization_over_the_open_end_matches_brute_force(start: bool) -> None:
+    # the take-off point and the dummy node have free edges, which break the straight-line
+    # bound of best_path: windows holding them must still find the cheapest re-pick
+    instance = _open_blobs(3, start=start)
+    model = _prepare(instance)
+    m = model.offsets.size - 1
+    special = m - 1 if not start else int(model.cluster_of[instance.start])
+    order = [c for c in np.random.default_rng(4).permutation(m) if c != special]
+    order.insert(3, special)
+    t = model.members[model.offsets[np.array(order)] + 2 * (np.diff(model.offsets)[order] > 2)]
+    work = np.empty((1, 15), model.XM.dtype)
+    layers = np.empty((m, 15), model.XM.dtype)
+    path = np.empty(m, dtype=np.int64)
+    for a in (1, 2, 3):
+        u = t.copy()
+        ls.window_optimize(model.D, model.X, model.XM, model.zin, u, a, 3, model.members,
+                           model.offsets, model.cluster_of, model.eps, work, layers, path)
+        choices = [model.members[model.offsets[model.cluster_of[t[a + k]]]:
+                                 model.offsets[model.cluster_of[t[a + k]] + 1]] for k in range(3)]
+        brute = min(_window_cost(model, np.concatenate([t[:a], np.array(c), t[a + 3:]]), a, 3)
+                    for c in itertools.product(*choices))
+        assert _window_cost(model, u, a, 3) == pytest.approx(brute, abs=1e-12)
+
+
 def test_cheapest_by_coords_is_the_cheapest_detour() -> None:
     instance = _blobs(6, 3, 7, 3, start=True)
     model = _prepare(instance)

@@ -16,6 +16,7 @@ import numpy as np
 from numba import njit
 
 from gtsp_solver.local_search import (
+    _detour_bound,
     _positions,
     _prefix,
     _reverse,
@@ -114,9 +115,12 @@ def _try_two_opt(D, X, zin, t, p, cluster_of, nbr, pos, fwd, bwd, eps, dirty, en
 
 @njit(cache=True, nogil=True, _nrt=False)
 def _try_two_opt_repick(D, X, XM, zin, t, p, members, offsets, cluster_of, nbr, pos, fwd, bwd,  # type: ignore[no-untyped-def]
-                        eps, dirty, ends, work, edges):
+                        eps, dirty, ends, work, edges, nearest):
     """Best 2-opt move with a new edge at the cluster of position p whose reversed segment
-    (three clusters or more) takes new nodes at both ends; applied if it gains."""
+    (three clusters or more) takes new nodes at both ends; applied if it gains. ``work`` is
+    3 x (largest cluster), ``nearest`` the cache of
+    :func:`gtsp_solver.local_search.bounded_insertion` (0 x 0: none)."""
+    cached = nearest.shape[0] > 0
     best = -eps
     best_i = -1
     best_j = -1
@@ -125,8 +129,15 @@ def _try_two_opt_repick(D, X, XM, zin, t, p, members, offsets, cluster_of, nbr, 
     for h in range(_two_opt_candidates(t, p, cluster_of, nbr, pos, 3, ends)):
         i = ends[0, h]
         j = ends[1, h]
-        if repick_bound(D, X, zin, t, fwd, bwd, i, j) >= 0.0:
+        bound = repick_bound(D, X, zin, t, fwd, bwd, i, j)
+        if bound >= 0.0:
             # most candidates end here, before the heavier call that scans nodes
+            continue
+        if cached and bound + _repick_detours(X, XM, zin, t, i, j, members, offsets,
+                                              cluster_of, nearest, work[2]) >= best:
+            # and most of the rest here: the new end nodes' detours through the nearest
+            # nodes of their clusters cannot make up for it (ruin children of 150 x 100
+            # viewpoints: 19% of the candidates pass the first test, 17% of those this one)
             continue
         delta, u, v = two_opt_repick_delta(D, X, XM, zin, t, fwd, bwd, i, j, members, offsets,
                                            cluster_of, work, edges)
@@ -145,6 +156,26 @@ def _try_two_opt_repick(D, X, XM, zin, t, p, members, offsets, cluster_of, nbr, 
         _mark(t, cluster_of, dirty, k)
     _refresh_range(D, X, zin, t, cluster_of, pos, fwd, bwd, best_i + 1, best_j)
     return True
+
+
+@njit(cache=True, nogil=True, _nrt=False)
+def _repick_detours(X, XM, zin, t, i, j, members, offsets, cluster_of, nearest, tmp):  # type: ignore[no-untyped-def]
+    """A lower bound on the two detours of :func:`two_opt_repick_delta` (coordinates): each
+    new end node's walk between its new tour neighbours is at least their distances to the
+    nearest node of its cluster (:func:`gtsp_solver.local_search._detour_bound`), less the
+    edge between them; each at least 0."""
+    m = t.size
+    a = t[i]
+    a3 = t[i + 2]
+    b0 = t[j - 1]
+    b2 = t[(j + 1) % m]
+    cb = cluster_of[t[j]]
+    ca = cluster_of[t[i + 1]]
+    du = (_detour_bound(X, XM, zin, nearest, a, b0, cb, offsets[cb], offsets[cb + 1], tmp)
+          - edge_cost(None, X, zin, a, b0))
+    dv = (_detour_bound(X, XM, zin, nearest, a3, b2, ca, offsets[ca], offsets[ca + 1], tmp)
+          - edge_cost(None, X, zin, a3, b2))
+    return max(du, 0.0) + max(dv, 0.0)
 
 
 @njit(cache=True, nogil=True, _nrt=False)
@@ -297,7 +328,7 @@ def focused_local_search(D, X, XM, zin, t, members, offsets, cluster_of, nbr, ep
                     continue
                 if repick and _try_two_opt_repick(D, X, XM, zin, t, pos[c], members, offsets,
                                                   cluster_of, nbr, pos, fwd, bwd, eps, dirty,
-                                                  ends, work, edges2):
+                                                  ends, work, edges2, nearest):
                     continue
                 dirty[c] = False
         if radius > 0:

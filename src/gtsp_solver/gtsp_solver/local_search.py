@@ -598,7 +598,8 @@ def or_opt_pass(D, X, zin, t, cluster_of, nbr, eps, max_len):  # type: ignore[no
 def _relax_euclid(XM, plo, phi, lo, hi, prev, cur):  # type: ignore[no-untyped-def]
     """One layer of :func:`best_path` between two clusters of real nodes with Euclidean cost:
     cur[v] = min over u of prev[u] + |u v|, by one elementwise-min loop over v per u (SIMD in
-    the precision of ``XM``; the argmin is recovered on the way back). ``np.minimum``, not
+    the precision of ``XM``; the argmin is recovered on the way back), skipping the u that
+    :func:`best_path` pruned (prev[u] infinite). ``np.minimum``, not
     ``min``: LLVM turns a ``min`` and store into a masked store, which AMD Zen 3 runs at a
     third of the speed of the blend ``np.minimum`` becomes (0.91 and 0.30 ns per node pair)."""
     size = hi - lo
@@ -610,6 +611,8 @@ def _relax_euclid(XM, plo, phi, lo, hi, prev, cur):  # type: ignore[no-untyped-d
         zs = XM[2, lo:hi]
         for ui in range(phi - plo):
             pu = prev[ui]
+            if pu == np.inf:
+                continue
             ux = XM[0, plo + ui]
             uy = XM[1, plo + ui]
             uz = XM[2, plo + ui]
@@ -621,6 +624,8 @@ def _relax_euclid(XM, plo, phi, lo, hi, prev, cur):  # type: ignore[no-untyped-d
     else:
         for ui in range(phi - plo):
             pu = prev[ui]
+            if pu == np.inf:
+                continue
             ux = XM[0, plo + ui]
             uy = XM[1, plo + ui]
             for vi in range(size):
@@ -642,16 +647,45 @@ def _argmin_plus(a, b, size):  # type: ignore[no-untyped-def]
     return idx, best
 
 
+#: Relative slack of the bounds :func:`best_path` prunes by, above the float32 rounding of
+#: its layers (about 1e-5 relative over a whole tour of 150 clusters), so that every walk
+#: cheaper than the bound survives.
+_BOUND_SLACK = 1e-4
+
+
+@njit(cache=True, nogil=True, _nrt=False)
+def _prunable(X, zin, t, a, w, members, offsets, cluster_of):  # type: ignore[no-untyped-def]
+    """Whether every walk through the clusters of t[a..a+w-1] costs at least the Euclidean
+    distance between its ends: coordinates, and no dummy node or free edge into ``zin`` inside
+    (both single-node clusters), whose zero-cost edges would break the triangle inequality."""
+    m = t.size
+    n = X.shape[0]
+    for k in range(w):
+        c = cluster_of[t[(a + k) % m]]
+        lo = offsets[c]
+        if offsets[c + 1] - lo == 1 and (members[lo] >= n or members[lo] == zin):
+            return False
+    return True
+
+
 @njit(cache=True, nogil=True, _nrt=False)
 def best_path(D, X, XM, zin, t, a, w, left, right, members, offsets, cluster_of, work, layers,  # type: ignore[no-untyped-def]
-              out):
+              out, bound):
     """Cheapest walk left -> a node of the cluster of each of t[a..a+w-1] (cyclic, that order)
     -> right: a shortest path through the layered graph (GK eq. 3), O(w s^2) for clusters of s
     nodes. layers[k] holds the cheapest walk from left to each node of the k-th cluster; the
     path is read back from them. Writes the nodes to out[:w] and returns the cost, in the
-    precision of ``layers`` (w x (largest cluster)); ``work`` is 1 x (largest cluster)."""
+    precision of ``layers`` (w x (largest cluster)); ``work`` is 1 x (largest cluster).
+
+    Only walks cheaper than ``bound`` are sought (np.inf: all): on coordinates a node u whose
+    cheapest walk from left plus its straight line to right reaches ``bound`` cannot lie on one
+    (the rest of the walk is at least that line), so it is not relaxed further (on 150 x 100
+    viewpoints, at windows of 7 clusters of a good tour, 13% of the node pairs remain). When no
+    walk is cheaper than ``bound`` the result is some walk at least as dear."""
     m = t.size
     dist = work[0]
+    prune = bound < np.inf and D is None and _prunable(X, zin, t, a, w, members, offsets,
+                                                       cluster_of)
     c = cluster_of[t[a % m]]
     lo = offsets[c]
     hi = offsets[c + 1]
@@ -665,6 +699,11 @@ def best_path(D, X, XM, zin, t, a, w, left, right, members, offsets, cluster_of,
         size = hi - lo
         prev = layers[k - 1]
         cur = layers[k]
+        if prune:
+            costs_to(D, X, XM, zin, right, members, plo, phi, dist)
+            for ui in range(phi - plo):
+                if prev[ui] + dist[ui] >= bound:
+                    prev[ui] = np.inf
         if D is None and size > 1 and phi - plo > 1:
             _relax_euclid(XM, plo, phi, lo, hi, prev, cur)
             continue
@@ -711,6 +750,8 @@ def cluster_optimize(D, X, XM, zin, t, members, offsets, cluster_of):  # type: i
             maxsize = size
     out = t.copy()
     best_total = np.inf
+    # no cycle is sought above the tour's own cost (nor, later, the best so far)
+    bound = sequence_cost(D, X, zin, t) * (1.0 + _BOUND_SLACK)
     c0 = cluster_of[t[pos0]]
     work = np.empty((1, maxsize), XM.dtype)
     layers = np.empty((max(m - 1, 1), maxsize), XM.dtype)
@@ -721,7 +762,8 @@ def cluster_optimize(D, X, XM, zin, t, members, offsets, cluster_of):  # type: i
             total = edge_cost(D, X, zin, s, s)
         else:
             total = best_path(D, X, XM, zin, t, pos0 + 1, m - 1, s, s, members, offsets,
-                              cluster_of, work, layers, path)
+                              cluster_of, work, layers, path,
+                              min(bound, best_total * (1.0 + _BOUND_SLACK)))
         if total < best_total:
             best_total = total
             out[0] = s
@@ -746,7 +788,7 @@ def window_optimize(D, X, XM, zin, t, a, w, members, offsets, cluster_of, eps, w
         u = v
     before += edge_cost(D, X, zin, u, right)
     best_path(D, X, XM, zin, t, a, w, left, right, members, offsets, cluster_of, work, layers,
-              path)
+              path, before * (1.0 + _BOUND_SLACK))
     after = 0.0
     u = left
     for k in range(w):
