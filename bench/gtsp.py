@@ -4,16 +4,20 @@ Prints a table and writes JSON to bench/results/<name>.json. The full run of the
 ``--limit 30 --seeds 3`` over all 45 instances (hours); ``--subset`` picks instances by name or
 ``n<=200``; ``--to-optimum`` stops our runs at the best known cost (time to optimum).
 ``--viewpoints`` runs synthetic viewpoint instances instead, against the best of long runs of
-ours and, with the peer, PyVRP at the same limit.
+ours and, with the peer, PyVRP at the same limit; ``--planned SEEDS`` adds the planner's own
+viewpoint clusters of the default scene at those seeds (``holefill scene``, ``detect`` and
+``plan``, cached under ``--work``), with the scene's spawn point as the take-off.
 """
 
 from __future__ import annotations
 
 import argparse
 import csv
+import dataclasses
 import json
 import os
 import statistics
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -22,6 +26,7 @@ import numpy as np
 from gtsp_solver.instance import GtspInstance
 from gtsp_solver.solver import SEARCHES, SolverConfig, solve, warm_up
 from gtsp_solver.tsplib import read_gtsp
+from gtsp_solver.viewpoints import load_areas, viewpoint_instance
 from scipy.spatial.distance import cdist
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -48,15 +53,16 @@ def pyvrp_solve(instance: GtspInstance, limit_s: float, seed: int,
     """Best closed-tour cost PyVRP finds with one vehicle and one required group per cluster,
     on ``matrix`` (default :func:`peer_matrix`), costed on the instance.
 
-    The depot is a node of the smallest cluster; when that cluster has s > 1 nodes, each is
-    tried as depot with limit / s seconds. Returns (cost, seconds), cost inf when PyVRP
+    The depot is the fixed start, or else a node of the smallest cluster; when that cluster
+    has s > 1 nodes, each is tried as depot with limit / s seconds. Returns (cost, seconds), cost inf when PyVRP
     found no feasible tour."""
     import pyvrp
     from pyvrp.stop import MaxRuntime
 
     if matrix is None:
         matrix = peer_matrix(instance)
-    k0 = int(np.argmin([c.size for c in instance.clusters]))
+    k0 = (int(np.argmin([c.size for c in instance.clusters])) if instance.start is None
+          else next(k for k, c in enumerate(instance.clusters) if instance.start in c))
     depots = instance.clusters[k0]
     others = [k for k in range(instance.n_clusters) if k != k0]
     nodes = [int(v) for k in others for v in instance.clusters[k]]
@@ -105,6 +111,46 @@ def viewpoint_instance_like(m: int, size: int, seed: int) -> GtspInstance:
                         name=f"vp{m}x{size}" + ("" if seed == own_seed(m, size) else f"s{seed}"))
 
 
+def planned_instance(seed: int, work: Path) -> GtspInstance:
+    """The planner's viewpoint clusters of the default scene at ``seed`` (``holefill scene``,
+    ``detect`` and ``plan`` with their defaults, made once under ``work``), Euclidean, with
+    the scene's spawn point as the fixed start; named ``planSEED``."""
+    folder = work / f"scene_{seed}"
+    steps = [
+        ("scene.json", ["scene", "--seed", str(seed), "--out", str(folder), "--quiet"]),
+        ("holes.json", ["detect", str(folder / "cloud.ply"), "-o", str(folder / "holes.json"),
+                        "--quiet"]),
+        ("areas.json", ["plan", str(folder / "holes.json"), "--cloud", str(folder / "cloud.ply"),
+                        "-o", str(folder / "areas.json"), "--quiet"]),
+    ]
+    for made, cmd in steps:
+        if (folder / made).exists():
+            continue
+        done = subprocess.run([str(Path(sys.executable).with_name("holefill")), *cmd],
+                              capture_output=True, text=True, check=False)
+        if done.returncode != 0:
+            sys.exit(f"holefill {' '.join(cmd)} failed ({done.returncode}):\n"
+                     f"{done.stderr[-2000:]}")
+    spawn = json.loads((folder / "scene.json").read_text(encoding="utf-8"))["spawn"]
+    instance, _ = viewpoint_instance(load_areas(folder / "areas.json"), start_m=tuple(spawn))
+    return dataclasses.replace(instance, name=f"plan{seed}")
+
+
+def viewpoint_cases(args: argparse.Namespace) -> list[tuple[GtspInstance, dict]]:
+    """The instances of ``--viewpoints``, each with the fields its rows record."""
+    sizes = [tuple(int(v) for v in spec.split("x")) for spec in args.viewpoint_sizes.split(",")
+             if spec]
+    cases = [(viewpoint_instance_like(m, size, seed=seed),
+              {"m": m, "cluster_size": size, "instance_seed": seed})
+             for m, size in sizes for seed in viewpoint_seeds(m, size, args.instances)]
+    for seed in (int(v) for v in args.planned.split(",") if v):
+        instance = planned_instance(seed, Path(args.work))
+        sizes_of = [len(c) for c in instance.clusters if instance.start not in c]
+        cases.append((instance, {"m": len(sizes_of), "cluster_size": statistics.fmean(sizes_of),
+                                 "instance_seed": seed, "planned": True}))
+    return cases
+
+
 def own_seed(m: int, size: int) -> int:
     """The generator seed of a size's first instance, the one measured in every session."""
     return m * 1000 + size
@@ -138,10 +184,7 @@ def run_viewpoints(args: argparse.Namespace) -> int:
     print(f"{'instance':12s} {'reference':>10s} {'seed':>4s} {'cost':>10s} {'gap%':>7s} "
           f"{'ttb_s':>6s} {'to_ref_s':>8s} {'cpu_s':>6s}"
           + (f" {'pyvrp':>10s} {'gap%':>7s}" if args.peer else ""))
-    sizes = [tuple(int(v) for v in spec.split("x")) for spec in args.viewpoint_sizes.split(",")]
-    specs = [(mm, ss, seed) for mm, ss in sizes for seed in viewpoint_seeds(mm, ss, args.instances)]
-    for m, size, instance_seed in specs:
-        instance = viewpoint_instance_like(m, size, seed=instance_seed)
+    for instance, fields in viewpoint_cases(args):
         long_costs = []
         for s in range(args.long_runs):
             long_costs.append(solve(instance, SolverConfig(time_limit_s=args.long_limit,
@@ -163,8 +206,7 @@ def run_viewpoints(args: argparse.Namespace) -> int:
             cpu_s = time.process_time() - cpu0
             gap = 100.0 * (res.cost / ref - 1.0)
             to_ref = time_to_reach(res.trace, ref)
-            rows.append({"instance": instance.name, "m": m, "cluster_size": size,
-                         "instance_seed": instance_seed, "seed": seed,
+            rows.append({"instance": instance.name, **fields, "seed": seed,
                          "reference": ref, "cost": res.cost, "gap_pct": gap,
                          "time_to_best_s": res.time_to_best_s, "time_to_reference_s": to_ref,
                          "seconds": res.seconds, "cpu_s": cpu_s,
@@ -255,7 +297,13 @@ def main() -> int:
     parser.add_argument("--viewpoints", action="store_true",
                         help="run synthetic viewpoint-sized instances instead of GTSP-LIB")
     parser.add_argument("--viewpoint-sizes", default="30x20,60x50,100x60,150x100",
-                        help="MxS list: M clusters of S viewpoints")
+                        help="MxS list: M clusters of S viewpoints ('' for none)")
+    parser.add_argument("--planned", default="",
+                        help="comma-separated default-scene seeds whose planned viewpoint "
+                             "clusters to add (default none)")
+    parser.add_argument("--work", default=str(Path(os.environ.get("TMPDIR", "/tmp"))
+                                              / "holefill_gtsp_bench"),
+                        help="folder of the --planned scenes, detections and plans (cached)")
     parser.add_argument("--instances", type=int, default=1,
                         help="instances per --viewpoint-sizes entry: the size's own generator "
                              "seed, then seeds 1, 2, ... (default 1)")
