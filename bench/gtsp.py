@@ -54,8 +54,8 @@ def pyvrp_solve(instance: GtspInstance, limit_s: float, seed: int,
     on ``matrix`` (default :func:`peer_matrix`), costed on the instance.
 
     The depot is the fixed start, or else a node of the smallest cluster; when that cluster
-    has s > 1 nodes, each is tried as depot with limit / s seconds. Returns (cost, seconds), cost inf when PyVRP
-    found no feasible tour."""
+    has s > 1 nodes, each is tried as depot with limit / s seconds. Returns (cost, seconds),
+    cost inf when PyVRP found no feasible tour."""
     import pyvrp
     from pyvrp.stop import MaxRuntime
 
@@ -113,8 +113,9 @@ def viewpoint_instance_like(m: int, size: int, seed: int) -> GtspInstance:
 
 def planned_instance(seed: int, work: Path) -> GtspInstance:
     """The planner's viewpoint clusters of the default scene at ``seed`` (``holefill scene``,
-    ``detect`` and ``plan`` with their defaults, made once under ``work``), Euclidean, with
-    the scene's spawn point as the fixed start; named ``planSEED``."""
+    ``detect`` and ``plan`` with their defaults, each made once under ``work``: delete it to
+    plan again), Euclidean, with the scene's spawn point as the fixed start; named
+    ``planSEED``."""
     folder = work / f"scene_{seed}"
     steps = [
         ("scene.json", ["scene", "--seed", str(seed), "--out", str(folder), "--quiet"]),
@@ -300,10 +301,11 @@ def main() -> int:
                         help="MxS list: M clusters of S viewpoints ('' for none)")
     parser.add_argument("--planned", default="",
                         help="comma-separated default-scene seeds whose planned viewpoint "
-                             "clusters to add (default none)")
+                             "clusters to add; implies --viewpoints (default none)")
     parser.add_argument("--work", default=str(Path(os.environ.get("TMPDIR", "/tmp"))
                                               / "holefill_gtsp_bench"),
-                        help="folder of the --planned scenes, detections and plans (cached)")
+                        help="folder of the --planned scenes, detections and plans (made once "
+                             "each; delete it to plan again)")
     parser.add_argument("--instances", type=int, default=1,
                         help="instances per --viewpoint-sizes entry: the size's own generator "
                              "seed, then seeds 1, 2, ... (default 1)")
@@ -319,6 +321,7 @@ def main() -> int:
                         help="earlier --viewpoints JSON whose long and short runs also bound the "
                              "reference (best of all)")
     args = parser.parse_args()
+    args.viewpoints = args.viewpoints or bool(args.planned)
     if args.limit is None:
         args.limit = 1.0 if args.viewpoints else 30.0
     if args.viewpoints:
