@@ -5,8 +5,9 @@ Prints a table and writes JSON to bench/results/<name>.json. The full run of the
 ``n<=200``; ``--to-optimum`` stops our runs at the best known cost (time to optimum).
 ``--viewpoints`` runs synthetic viewpoint instances instead, against the best of long runs of
 ours and, with the peer, PyVRP at the same limit; ``--planned SEEDS`` adds the planner's own
-viewpoint clusters of the default scene at those seeds (``holefill scene``, ``detect`` and
-``plan``, cached under ``--work``), with the scene's spawn point as the take-off.
+viewpoint clusters of the default church at those seeds (``holefill scene``, ``detect`` and
+``plan``, cached under ``--work`` as by ``bench/plan.py``), with the scene's spawn point as
+the take-off.
 """
 
 from __future__ import annotations
@@ -17,7 +18,6 @@ import dataclasses
 import json
 import os
 import statistics
-import subprocess
 import sys
 import time
 from pathlib import Path
@@ -111,29 +111,22 @@ def viewpoint_instance_like(m: int, size: int, seed: int) -> GtspInstance:
                         name=f"vp{m}x{size}" + ("" if seed == own_seed(m, size) else f"s{seed}"))
 
 
-def planned_instance(seed: int, work: Path) -> GtspInstance:
-    """The planner's viewpoint clusters of the default scene at ``seed`` (``holefill scene``,
-    ``detect`` and ``plan`` with their defaults, each made once under ``work``: delete it to
-    plan again), Euclidean, with the scene's spawn point as the fixed start; named
-    ``planSEED``."""
-    folder = work / f"scene_{seed}"
-    steps = [
-        ("scene.json", ["scene", "--seed", str(seed), "--out", str(folder), "--quiet"]),
-        ("holes.json", ["detect", str(folder / "cloud.ply"), "-o", str(folder / "holes.json"),
-                        "--quiet"]),
-        ("areas.json", ["plan", str(folder / "holes.json"), "--cloud", str(folder / "cloud.ply"),
-                        "-o", str(folder / "areas.json"), "--quiet"]),
-    ]
-    for made, cmd in steps:
-        if (folder / made).exists():
-            continue
-        done = subprocess.run([str(Path(sys.executable).with_name("holefill")), *cmd],
-                              capture_output=True, text=True, check=False)
-        if done.returncode != 0:
-            sys.exit(f"holefill {' '.join(cmd)} failed ({done.returncode}):\n"
-                     f"{done.stderr[-2000:]}")
+def planned_instance(seed: int, work: Path | None = None) -> GtspInstance:
+    """The planner's viewpoint clusters of the default church at ``seed``: the scene and its
+    detected holes from the cache of ``bench/plan.py`` under ``work`` (default its own),
+    planned with the planner's defaults once (again when the holes are newer), Euclidean,
+    with the scene's spawn point as the fixed start; named ``planSEED``."""
+    from plan import WORK, prepare, run_holefill
+
+    work = WORK if work is None else work
+    prepare(seed, "church", work)
+    folder = work / f"church_{seed}"
+    holes, areas = folder / "holes.json", folder / "areas.json"
+    if not areas.exists() or areas.stat().st_mtime < holes.stat().st_mtime:
+        run_holefill(["plan", str(holes), "--cloud", str(folder / "cloud.ply"), "-o",
+                      str(areas), "--quiet"])
     spawn = json.loads((folder / "scene.json").read_text(encoding="utf-8"))["spawn"]
-    instance, _ = viewpoint_instance(load_areas(folder / "areas.json"), start_m=tuple(spawn))
+    instance, _ = viewpoint_instance(load_areas(areas), start_m=tuple(spawn))
     return dataclasses.replace(instance, name=f"plan{seed}")
 
 
@@ -145,7 +138,7 @@ def viewpoint_cases(args: argparse.Namespace) -> list[tuple[GtspInstance, dict]]
               {"m": m, "cluster_size": size, "instance_seed": seed})
              for m, size in sizes for seed in viewpoint_seeds(m, size, args.instances)]
     for seed in (int(v) for v in args.planned.split(",") if v):
-        instance = planned_instance(seed, Path(args.work))
+        instance = planned_instance(seed, args.work and Path(args.work))
         sizes_of = [len(c) for c in instance.clusters if instance.start not in c]
         cases.append((instance, {"m": len(sizes_of), "cluster_size": statistics.fmean(sizes_of),
                                  "instance_seed": seed, "planned": True}))
@@ -302,10 +295,9 @@ def main() -> int:
     parser.add_argument("--planned", default="",
                         help="comma-separated default-scene seeds whose planned viewpoint "
                              "clusters to add; implies --viewpoints (default none)")
-    parser.add_argument("--work", default=str(Path(os.environ.get("TMPDIR", "/tmp"))
-                                              / "holefill_gtsp_bench"),
-                        help="folder of the --planned scenes, detections and plans (made once "
-                             "each; delete it to plan again)")
+    parser.add_argument("--work", default=None,
+                        help="folder of the --planned scenes, detections and plans, kept "
+                             "between runs (default: bench/plan.py's)")
     parser.add_argument("--instances", type=int, default=1,
                         help="instances per --viewpoint-sizes entry: the size's own generator "
                              "seed, then seeds 1, 2, ... (default 1)")

@@ -44,14 +44,19 @@ from uav_sim_bridge.raycast import MeshRaycaster
 from uav_sim_bridge.scene.mesh_io import load_mesh
 
 RESULTS = Path(__file__).resolve().parent / "results" / "plan.json"
+#: Where scenes and their detected holes are kept between runs (``--work``).
+WORK = Path("/tmp/holefill_plan_bench")
 VISIBLE_TOLERANCE_M = 0.10
 
 
-def _run(cmd: list[str]) -> float:
+def run_holefill(cmd: list[str]) -> float:
+    """Seconds ``holefill`` took on ``cmd`` (its arguments), the console script beside this
+    interpreter so that an unactivated venv works too; exits with its stderr on failure."""
     began = time.perf_counter()
-    done = subprocess.run(cmd, capture_output=True, text=True, check=False)
+    done = subprocess.run([str(Path(sys.executable).with_name("holefill")), *cmd],
+                          capture_output=True, text=True, check=False)
     if done.returncode != 0:
-        sys.exit(f"{' '.join(cmd)} failed ({done.returncode}):\n{done.stderr[-2000:]}")
+        sys.exit(f"holefill {' '.join(cmd)} failed ({done.returncode}):\n{done.stderr[-2000:]}")
     return time.perf_counter() - began
 
 
@@ -60,10 +65,10 @@ def prepare(seed: int, kind: str, work: Path) -> dict[str, float]:
     folder = work / f"{kind}_{seed}"
     timings = {}
     if not (folder / "scene.json").exists():
-        timings["scene_s"] = _run(["holefill", "scene", "--seed", str(seed), "--kind", kind,
+        timings["scene_s"] = run_holefill(["scene", "--seed", str(seed), "--kind", kind,
                                    "--out", str(folder), "--quiet"])
     if not _holes_current(folder / "holes.json"):
-        timings["detect_s"] = _run(["holefill", "detect", str(folder / "cloud.ply"),
+        timings["detect_s"] = run_holefill(["detect", str(folder / "cloud.ply"),
                                     "-o", str(folder / "holes.json"), "--quiet"])
     return timings
 
@@ -177,7 +182,7 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n", 1)[0])
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3, 4])
     parser.add_argument("--kind", default="church")
-    parser.add_argument("--work", type=Path, default=Path("/tmp/holefill_plan_bench"))
+    parser.add_argument("--work", type=Path, default=WORK)
     parser.add_argument("--results", type=Path, default=RESULTS, help="JSON to write")
     args = parser.parse_args()
     sensor = SensorModel.ouster_os0_64()
