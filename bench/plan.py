@@ -66,10 +66,10 @@ def prepare(seed: int, kind: str, work: Path) -> dict[str, float]:
     timings = {}
     if not (folder / "scene.json").exists():
         timings["scene_s"] = run_holefill(["scene", "--seed", str(seed), "--kind", kind,
-                                   "--out", str(folder), "--quiet"])
+                                           "--out", str(folder), "--quiet"])
     if not _holes_current(folder / "holes.json"):
         timings["detect_s"] = run_holefill(["detect", str(folder / "cloud.ply"),
-                                    "-o", str(folder / "holes.json"), "--quiet"])
+                                            "-o", str(folder / "holes.json"), "--quiet"])
     return timings
 
 
