@@ -42,10 +42,8 @@ __all__ = ["SEARCHES", "SolveResult", "SolverConfig", "solve", "warm_up"]
 SEARCHES = ("auto", "population", "seed_tour")
 
 
-#: Largest ruin by default, whatever the share of the clusters: on 1000 and 2000 synthetic
-#: clusters of 9 viewpoints (2 s, two workers), a quarter of the clusters (250 and 500) left
-#: tours 0.9% and 1.5% longer on average than 100 (12 and 8 seeds, about 3 standard errors);
-#: 50 was worse at 1000, and up to 400 clusters the cap is above a quarter of them.
+#: Largest ruin by default, whatever the share of the clusters (evidence:
+#: docs/gtsp_solver.md, "Ruin and recreate").
 _MAX_RUIN_CLUSTERS = 100
 
 
@@ -54,40 +52,35 @@ class SolverConfig:
     """Memetic parameters; ``time_limit_s`` and ``max_generations`` bound the run.
 
     With ``max_generations`` the run is deterministic for ``seed`` (the time limit is then
-    ignored); otherwise it is anytime and stops at ``time_limit_s`` or ``target_cost``. Each
-    generation keeps the ``elite_fraction`` best, then fills the population with crossover
-    children (``crossover_fraction``) or mutants (ruin-and-recreate of up to ``ruin_fraction``
-    of the clusters, at most ``max_ruin_clusters``, or a segment move), each polished by
-    local search over ``neighbors`` candidate clusters and Or-opt segments up to
-    ``max_or_opt_len`` (in the seed-tour search on coordinates: none); after
-    ``stall_generations`` without gain the population restarts (keeping the best if
-    ``keep_best_on_restart``). ``search`` picks the family:
-    ``"population"`` of random local optima, as above, or ``"seed_tour"``, described next;
-    ``"auto"`` takes the seed tour on large clusters (more than 5 nodes on average:
-    viewpoints) and on 130 clusters or more. With the seed tour the local search runs CO only
-    within ``co_window`` positions of what changed (0: over the whole tour) and a ruined
-    cluster is reinserted only beside its ``ruin_near`` nearest clusters (0: anywhere); there
-    the first ``anneal_fraction`` of the run (with ``max_generations``: that fraction of
-    its ``population_size`` children) follows annealed trajectories (``anneal_temperature``
-    mean edges, see ``_anneal``; ``swap_fraction`` of their children are swap kicks of two
-    near clusters, the others ruins), each ended after ``anneal_patience`` children without
-    gain on its own best (0: one trajectory), and the restarts that cross the trajectories
-    over begin anew after ``lineage_patience`` of them without gain (0: never); the next
-    ``assembly_fraction`` (with ``max_generations``: that fraction of it in generations; 0:
-    none) recombines the trajectories' bests by edge assembly (see ``_assemble``), before the
-    population takes over from what that leaves; with ``two_opt_repick`` the local search also
-    tries 2-opt moves that re-pick the nodes at both ends of the reversed segment, and the
-    last ``polish_fraction`` of the time (with ``max_generations``: one pass over the
-    clusters; 0: never) kicks the best tour by swapping near clusters, then sweeps it with
-    regional annealed walks (see ``_polish``). With the defaults a time limit leaves the
-    population only what the assembly does not use (on 150 x 100 viewpoints at 1 s, 0.1 of
-    population and 0.1 of polish left 15 of 32 runs at the best known, 0.2 of polish 19; on
-    six instances of 100 and 150 clusters, 16 seeds, annealing for 0.8 of the time left 40
-    of 96 runs at the best known, 0.55 and 0.25 of assembly 50, 0.45 and 0.35 55, 0.4 and
-    0.45 with 0.15 of polish 36, 0.65 and 0.15 50). ``workers`` threads
-    run trajectories and make children side by side (the kernels release the GIL); each has
-    its own random stream, so a generation budget stays deterministic, and ``workers=1`` is
-    the sequential search.
+    ignored); otherwise it is anytime and stops at ``time_limit_s`` or ``target_cost``.
+    ``search`` picks the family: ``"population"``, ``"seed_tour"``, or ``"auto"`` (the seed
+    tour on clusters of more than 5 nodes on average or on 130 clusters or more).
+    docs/gtsp_solver.md gives the design and the measurements behind each default.
+
+    Population: each generation keeps the ``elite_fraction`` best and fills up with crossover
+    children (``crossover_fraction``, parents by tournaments of ``tournament_size``) or
+    mutants (``mutation``: ``"ruin"``, of 3 up to ``ruin_fraction`` of the clusters and at most
+    ``max_ruin_clusters``, or ``"segment"`` moves); it restarts after ``stall_generations``
+    without gain, keeping the best if ``keep_best_on_restart``. Local search: ``neighbors``
+    candidate clusters, Or-opt segments up to ``max_or_opt_len`` (in the seed-tour search on
+    coordinates: none).
+
+    Seed tour, in phases of the time limit (with ``max_generations``: of its budget):
+    ``anneal_fraction`` of annealed trajectories (``anneal_temperature`` mean edges, cooled to
+    a hundredth; ``swap_fraction`` of the children are swap kicks, the rest ruins; a
+    trajectory ends after ``anneal_patience`` children without gain, 0: one trajectory; a
+    lineage of crossover restarts after ``lineage_patience`` trajectories without gain, 0:
+    never), then ``assembly_fraction`` of edge assembly over their bests (0: none), the
+    population on what is left, and ``polish_fraction`` of swap kicks and regional walks on
+    the best tour (with ``max_generations``: one pass over the clusters; 0: none). There the
+    local search runs CO only within ``co_window`` positions of what changed (0: everywhere),
+    reinserts a ruined cluster only beside its ``ruin_near`` nearest (0: anywhere), and with
+    ``two_opt_repick`` also tries 2-opt moves that re-pick the nodes at both ends of the
+    reversed segment.
+
+    ``workers`` threads run side by side (the kernels release the GIL), each with its own
+    random stream, so that a generation budget stays deterministic; ``workers=1`` is the
+    sequential search.
     """
 
     time_limit_s: float = 10.0
@@ -189,25 +182,12 @@ class SolveResult:
     trace: tuple[tuple[float, float], ...] = dataclasses.field(default_factory=tuple)
 
 
-#: Mean cluster size above which the search starts from a seed tour and anneals (see
-#: ``_search``). GTSP-LIB's clusters average at most 5 nodes; viewpoint instances above 5
-#: do far better the other way. On the planner's 195 clusters of a default scene (6.0, 7.1
-#: and 8.7 nodes each at 6, 8 and 12 samples per cluster, cost matrix), 2 s runs of one
-#: worker ended 0.03%, 0.18% and 0.28% above the best of both ways with the population, and
-#: 0, 0 and 0.001% with the seed tour. On 150 synthetic clusters of 6 and 8 viewpoints (2 instances
-#: each, 2 s, one worker) the population ended 1.17% above the best of 3 long runs on
-#: average, and the seed tour 0.12%, with 20 of 32 runs at it
-#: (``bench/results/gtsp_viewpoints_small_clusters_2s*.json``).
+#: Mean cluster size above which ``"auto"`` grows the tour from a seed tour (GTSP-LIB's
+#: clusters average at most 5 nodes; docs/gtsp_solver.md, "Two search families").
 _SEED_CLUSTER_SIZE = 5
 
-#: Number of clusters from which the search starts from a seed tour whatever their size: a
-#: population of random local optima, each searched from scratch, comes too slowly on many
-#: clusters. On the 10 GTSP-LIB instances of 131 to 217 clusters (30 s, one worker, seeds
-#: 0-2, both ways side by side) the population ended 0.066% above the best known on average
-#: and the seed tour 0.021% (better on 5 instances, worse on 207si1032: 0.030% against
-#: 0.006%; ``bench/results/gtsp_many_clusters_30s_3seeds.json``: 0.018%); below, the
-#: population reached the best known on every instance at seed 0, and the seed tour missed
-#: 89rbg443 by 0.48%.
+#: Number of clusters from which ``"auto"`` grows the tour from a seed tour whatever their
+#: size: a population of random local optima comes too slowly on many clusters.
 _SEED_CLUSTERS = 130
 
 
@@ -226,16 +206,10 @@ _NEAREST_ENTRIES = 16_000_000
 #: Above this many node pairs, coordinate clusters are ranked by centroid distance.
 _EXACT_PAIRS = 4.0e6
 
-#: The polish's regional walks (see ``_polish``): each starts from the best tour, takes this
-#: many children, all ruined from a seed among the centre's ``_REGION_SIZE`` nearest clusters
-#: with ``_REGION_RUIN`` clusters, and accepts them by the Metropolis rule at
-#: ``_REGION_TEMPERATURE`` mean edges. Offline, from 1 s viewpoint tours (150 x 100) stuck
-#: 0.027% above the best known, sweeps of 2400 such children reached it about half the time;
-#: a walk at 0.02 mean edges never left, and regions of 30 clusters found it half as often.
-#: In 1 s runs (two workers, seeds 0-31, run-to-run noise about 3 runs): with 50 children per
-#: walk, regions of 10 and 15 clusters left 14 and 19 runs at the best known, and 0.05, 0.1
-#: and 0.2 mean edges 20, 19 and 19; 25 children per walk left 21 (seeds 32-63: 15, against 13
-#: with 50).
+#: The polish's regional walks (see ``_polish``): each takes this many children, all
+#: ruined from a seed among the centre's ``_REGION_SIZE`` nearest clusters with
+#: ``_REGION_RUIN`` clusters, accepted by the Metropolis rule at ``_REGION_TEMPERATURE``
+#: mean edges (evidence: docs/gtsp_solver.md, "Polish").
 _REGION_CHILDREN = 25
 _REGION_SIZE = 15
 _REGION_RUIN = range(3, 16)
@@ -268,9 +242,8 @@ class _Model:
     offset: float = 0.0
 
     def private(self) -> _Model:
-        """The same model with its own arrays: worker threads that share an array also share
-        its reference count, whose cache line then bounces between the cores (2 workers on
-        150 x 100 viewpoints: 0.42-0.53 ms per local search shared, 0.42 ms private)."""
+        """The same model with its own arrays: threads that share an array also share its
+        reference count, whose cache line then bounces between the cores."""
         return dataclasses.replace(self, **{f.name: getattr(self, f.name).copy()
                                             for f in dataclasses.fields(self)
                                             if isinstance(getattr(self, f.name), np.ndarray)})
@@ -416,9 +389,8 @@ class _Memetic:
         self.worker = 0
         self.m = model.offsets.size - 1
         self.focused = False
-        # Or-opt in the focused search only on matrices (asymmetric costs want its reversals):
-        # on 150 x 100 viewpoint coordinates it moved a segment in 0.05 of the 60 cluster
-        # visits of a local search, for a fifth of its time and no better tours
+        # Or-opt in the focused search only on matrices, whose asymmetric costs want its
+        # reversals: on coordinates it cost a fifth of the time for no better tours
         self.or_opt_len = config.max_or_opt_len if model.D is not None else 1
         sizes = np.diff(model.offsets)
         if model.D is None and float(sizes.sum()) ** 2 > _EXACT_PAIRS:
@@ -470,10 +442,8 @@ class _Memetic:
 
     def seed_tour(self) -> np.ndarray:
         """A tour by random-order cheapest insertion of whole clusters, each with its best
-        node: it follows the geometry of the nodes, where a tour through one central node per
-        cluster misleads when clusters overlap (150 clusters of 100 viewpoints, 16 starts:
-        the first local optimum is 15% above the best known tour from central nodes, 10%
-        from insertion)."""
+        node: it follows the geometry of the nodes, where central nodes mislead when
+        clusters overlap."""
         mo = self.model
         return insertion_tour(mo.D, mo.X, mo.XM, mo.zin, mo.members, mo.offsets, mo.cluster_of,
                               self.rng.permutation(self.m))
@@ -543,7 +513,7 @@ class _Memetic:
     def ruined(self, p: np.ndarray, seed: int, k: int) -> tuple[np.ndarray, float]:
         """The local optimum from :meth:`recreate`, searched where it differs from ``p``, and its
         cost; with ``focused`` in one kernel call, so that worker threads take the GIL once per
-        child (per step they lost a quarter of the children of two separate processes)."""
+        child."""
         if not self.focused:
             child = self.improve(self.recreate(p, seed, k), p)
             return child, self.cost(child)
@@ -652,31 +622,18 @@ class _Workers:
 def _anneal(run: _Memetic, t: np.ndarray | None, t0: float, budget: int | None,
             target: float, trace: list[tuple[float, float]]
             ) -> tuple[np.ndarray, float, list[tuple[np.ndarray, float]]]:
-    """Single-trajectory phase (GLNS-like, Smith and Imeson 2017): a ruin-and-recreate child of
-    the current tour, polished by local search, replaces it by the Metropolis rule at a
-    temperature of ``anneal_temperature`` mean edges cooled geometrically to a hundredth, for
-    ``anneal_fraction`` of the time limit or ``budget`` children (on large clusters one
-    trajectory climbs faster than a population of a few tours).
+    """Annealed trajectories (GLNS-like, Smith and Imeson 2017): a ruin-and-recreate child of
+    the current tour (or a swap kick), polished by local search, replaces it by the Metropolis
+    rule at ``anneal_temperature`` mean edges cooled geometrically to a hundredth, for
+    ``anneal_fraction`` of the time limit or ``budget`` children.
 
-    A trajectory whose best has not improved for ``anneal_patience`` children is stuck in
-    its basin (which depends on the start: 1 s runs from 16 starts ended 0.1% to 3.4% above
-    the best known tour): it ends, and the next one starts from a new insertion tour, or, once
-    two have ended, from a crossover of the best trajectory's tour with another's.
-
-    Those crossovers make a lineage, which soon settles in one basin and then only finds it
-    again: on 100 x 60 viewpoints the trajectories of a 1 s run ended at one tour 0.0345%
-    above the best known, over and over, from the tenth of about 90, in three workers of four.
-    After ``lineage_patience`` trajectories without gain on its best the lineage ends, and a
-    new one starts from insertion tours (0: one lineage). The edge assembly that follows
-    recombines the trajectories' bests better than a lineage does, and wants them apart: at
-    1 s on three instances of 150 x 100 viewpoints (seeds 8-39, 96 runs), ending a lineage
-    after one trajectory without gain left 32 runs at the best known and a mean gap of
-    0.15%, after six 24 and 0.24%, with no crossover restarts at all 31 and 0.13%; so the
-    default is one.
-
-    Returns the best tour and cost and each trajectory's best tour and cost (the population
-    seeds); appends the improvements to ``trace``. Without ``t`` it starts from a new
-    insertion tour.
+    A trajectory ends after ``anneal_patience`` children without gain on its own best; the
+    next starts from a new insertion tour or, once two of the lineage have ended, from a
+    crossover of the lineage's best with another of its tours. After ``lineage_patience``
+    trajectories without gain the lineage ends, which keeps the ends apart for the edge
+    assembly (docs/gtsp_solver.md, "Annealing"). Without ``t`` it starts from a new insertion
+    tour. Returns the best tour and cost and each trajectory's best (the assembly's first
+    population); appends the improvements to ``trace``.
     """
     if t is None:
         t = run.improve(run.seed_tour())
@@ -741,19 +698,14 @@ def _anneal(run: _Memetic, t: np.ndarray | None, t0: float, budget: int | None,
 def _assemble(workers: _Workers, pop: list[np.ndarray], until: float | None,
               generations: int | None, target: float, t0: float,
               trace: list[tuple[float, float]]) -> tuple[list[np.ndarray], list[float]]:
-    """GA-EAX (Nagata and Kobayashi 2013) over the trajectories' bests: each generation pairs
-    every member with the next in a random order and replaces it by its best EAX child
-    (``assembled``) if that is cheaper and no other member has its cost; until ``until``,
-    ``generations``, ``target`` or ``_ASSEMBLY_PATIENCE`` generations without a replacement.
-    The workers take the pairs in turn, each with its own random stream, and the generation
-    is applied when all are done, so that a generation budget stays deterministic.
-
-    Independent trajectories end in near-equal, structurally distant funnels that no ruin,
-    swap or fragment crossover links, but together their cluster edges hold the best known
-    tour's (on 150 x 100 viewpoints, all 151 of them in the ends of 16 runs that missed it).
-    Offline, from the lineage bests of three 4 s runs on each of two such instances (two
-    seeds each), this phase reached the best known tour in 8 of 12 trials and the runs
-    themselves in none. Returns the members and their costs."""
+    """GA-EAX (Nagata and Kobayashi 2013) over the trajectories' bests, which end in
+    near-equal, distant funnels that no local move links: each generation pairs every member
+    with the next in a random order and replaces it by its best EAX child (``assembled``) if
+    that is cheaper and no other member has its cost; until ``until``, ``generations``,
+    ``target`` or ``_ASSEMBLY_PATIENCE`` generations without a replacement. The workers take
+    the pairs in turn, each with its own random stream, and a generation is applied when all
+    are done, so that a generation budget stays deterministic. Returns the members and their
+    costs."""
     run = workers.runs[0]
     eps = run.model.eps
     width = len(workers.runs)
@@ -823,8 +775,8 @@ def _side_by_side(workers: _Workers, step: _Step, items_of: Callable[[_Memetic],
                   trace: list[tuple[float, float]]) -> tuple[np.ndarray, float]:
     """Each worker applies ``step`` to the items ``items_of`` gives it, each from the best tour
     so far (shared under a lock, which also guards the items), and shares what gains; until
-    ``until`` (a perf_counter time), ``target`` or the end of the items. Rounds in lockstep
-    left a worker idle for a fifth of a sweep of walks, which differ in time."""
+    ``until`` (a perf_counter time), ``target`` or the end of the items. Unlike rounds in
+    lockstep, no worker waits for a slower step."""
     eps = workers.runs[0].model.eps
     best = [t, c]
     lock = threading.Lock()
@@ -851,12 +803,9 @@ def _swap_sweep(workers: _Workers, t: np.ndarray, c: float, until: float | None,
                 target: float, t0: float, trace: list[tuple[float, float]]
                 ) -> tuple[np.ndarray, float]:
     """One pass of swap kicks (``swapped``) over every pair of near clusters, each from the
-    best tour so far, taken if it gains: the first step of the polish. On 150 x 100
-    viewpoints a third of the 1 s runs ended 0.027% above the best known tour, and one of the
-    902 kicks (clusters 18 positions apart) leads there, where regional walks reach it in
-    about one walk of 200; the pass takes 0.16 s of one core. Until ``until`` or ``target``,
-    the workers take the pairs in turn; without ``until`` in rounds of one kick per worker,
-    so that a generation budget stays deterministic."""
+    best tour so far, taken if it gains: the first step of the polish. Until ``until`` or
+    ``target``, the workers take the pairs in turn; without ``until`` in rounds of one kick
+    per worker, so that a generation budget stays deterministic."""
     pairs = workers.runs[0].near_pairs().tolist()
 
     def swap_pair(r: _Memetic, t: np.ndarray, c: float, pair: list[int]
@@ -871,16 +820,13 @@ def _swap_sweep(workers: _Workers, t: np.ndarray, c: float, until: float | None,
 
 def _polish(workers: _Workers, t: np.ndarray, c: float, until: float | None, target: float,
             t0: float, trace: list[tuple[float, float]]) -> tuple[np.ndarray, float]:
-    """Endgame on the best tour (large clusters): a pass of swap kicks (``_swap_sweep``),
-    then regional annealed walks (``region_walk``) centred on the clusters in a random order,
-    each from the best tour so far, taken if it gains. A 1 s run often ends in the right
-    corridor but at a deep local optimum a few clusters off the best known tour (on 150 x 100
-    viewpoints: 13 clusters re-picked and 8 tour edges changed, 0.027% above), from which no
-    single ruin and local search leads down; one swap kick does, and so does, more rarely, a
-    walk that may climb, with its damage kept near one place. Until ``until`` (a
-    perf_counter time) or ``target``, each worker walking on its own and sharing the best
-    tour; without ``until`` one pass over the clusters in rounds of one walk per worker, so
-    that a generation budget stays deterministic."""
+    """Endgame on the best tour (large clusters), which a run often leaves at a deep local
+    optimum a few clusters off the best known, where no single ruin leads down: a pass of swap
+    kicks (``_swap_sweep``), then regional annealed walks (``region_walk``) centred on the
+    clusters in a random order, each from the best tour so far, taken if it gains. Until
+    ``until`` (a perf_counter time) or ``target``, each worker walking on its own and sharing
+    the best tour; without ``until`` one pass over the clusters in rounds of one walk per
+    worker, so that a generation budget stays deterministic."""
     run = workers.runs[0]
     if run.m < 5:
         return t, c
