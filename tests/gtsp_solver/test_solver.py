@@ -9,6 +9,7 @@ import time
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
+import gtsp_solver.solver as solver_module
 import numpy as np
 import pytest
 from gtsp_solver.errors import InfeasibleError
@@ -20,6 +21,7 @@ from gtsp_solver.solver import (
     _centroid_distances,
     _finish,
     _grows_from_seed,
+    _matrix_scale,
     _Memetic,
     _nearest_first,
     _polish,
@@ -144,6 +146,40 @@ def test_cluster_with_no_reachable_node_raises() -> None:
                             cost_matrix=matrix)
     with pytest.raises(InfeasibleError, match="cluster 2"):
         solve(instance, FAST)
+
+
+@pytest.mark.parametrize(("cut", "feasible"), [
+    ("in", False),      # node 1 and 2 are entered only from each other
+    ("split", False),   # node 1 can be entered, node 2 left, but neither both
+    ("one_way", True),  # node 2 keeps an edge in and out, through others
+])
+def test_reachability_counts_only_edges_from_other_clusters(cut: str, feasible: bool) -> None:
+    matrix = np.ones((5, 5))
+    if cut == "in":
+        matrix[[0, 3, 4], 1:3] = np.inf
+    elif cut == "split":
+        matrix[[0, 3, 4], 2] = np.inf
+        matrix[1, [0, 3, 4]] = np.inf
+    else:
+        matrix[[0, 3, 4], 1] = np.inf
+    instance = GtspInstance(clusters=(np.array([0]), np.array([1, 2]), np.array([3, 4])),
+                            cost_matrix=matrix)
+    if feasible:
+        assert math.isfinite(solve(instance, FAST).cost)
+    else:
+        with pytest.raises(InfeasibleError, match="cluster 1"):
+            solve(instance, FAST)
+
+
+def test_matrix_scale_is_the_median_of_finite_costs(monkeypatch: pytest.MonkeyPatch) -> None:
+    rng = np.random.default_rng(3)
+    matrix = rng.random((300, 300)) * 50.0
+    matrix[rng.random(matrix.shape) < 0.1] = 1e9
+    exact = float(np.median(matrix[matrix < 1e9]))
+    assert _matrix_scale(matrix, 1e9) == exact
+    monkeypatch.setattr(solver_module, "_SCALE_SAMPLES", 5000)
+    assert _matrix_scale(matrix, 1e9) == pytest.approx(exact, rel=0.05)
+    assert _matrix_scale(np.full((80, 80), 1e9), 1e9) == 1.0
 
 
 def test_unreachable_edges_are_avoided() -> None:

@@ -57,6 +57,21 @@ def test_supplied_matrix_overrides_euclidean(tmp_path: Path) -> None:
     assert tour.cost == pytest.approx(4.0)
 
 
+def test_viewpoint_matrix_with_start_gets_euclidean_start_edges(tmp_path: Path) -> None:
+    views = load_areas(line_areas(tmp_path))
+    n = len(views.cluster_ids)
+    matrix = np.arange(n * n, dtype=np.float64).reshape(n, n)
+    start = (0.0, 0.0, 1.0)
+    instance, _ = viewpoint_instance(views, start_m=start, cost_matrix=matrix)
+    full = instance.cost_matrix
+    assert full.shape == (n + 1, n + 1) and instance.start == n
+    np.testing.assert_array_equal(full[:n, :n], matrix)
+    to_start = np.linalg.norm(views.positions_m - np.array(start), axis=1)
+    np.testing.assert_allclose(full[n, :n], to_start)
+    np.testing.assert_allclose(full[:n, n], to_start)
+    assert full[n, n] == 0.0
+
+
 def test_matrix_of_the_wrong_size_is_rejected(tmp_path: Path) -> None:
     views = load_areas(line_areas(tmp_path))
     with pytest.raises(GtspError, match="cost matrix"):

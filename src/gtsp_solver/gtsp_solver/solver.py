@@ -275,7 +275,7 @@ def _prepare(instance: GtspInstance, search: str = "auto") -> _Model:
                 D = np.pad(D, ((0, 1), (0, 1)))
                 dummy = n
         X = np.zeros((0, 2))
-        scale = float(np.median(np.abs(D[D < big]))) if D.size else 1.0
+        scale = _matrix_scale(D, big)
     else:
         D = None
         # centred: the float32 cluster scans then keep their precision far from the origin
@@ -331,17 +331,33 @@ def _member_coords(X: np.ndarray, members: np.ndarray) -> np.ndarray:
 
 def _check_reachable(instance: GtspInstance, clusters: list[np.ndarray],
                      finite: np.ndarray) -> None:
-    """Raise when a cluster has no node with a finite edge in and out of other clusters."""
-    if len(clusters) < 2:
+    """Raise when a cluster has no node with a finite edge in and out of other clusters: the
+    finite edges into and out of each node, less those within its own cluster (O(n^2) once,
+    not per cluster)."""
+    if len(clusters) < 2 or finite.all():
         return
+    into = finite.sum(axis=0)
+    out = finite.sum(axis=1)
     for k, members in enumerate(clusters):
-        others = np.ones(finite.shape[0], dtype=bool)
-        others[instance.clusters[k]] = False
-        reach_in = finite[np.ix_(others, members)].any(axis=0)
-        reach_out = finite[np.ix_(members, others)].any(axis=1)
+        own = instance.clusters[k]
+        reach_in = into[members] > finite[np.ix_(own, members)].sum(axis=0)
+        reach_out = out[members] > finite[np.ix_(members, own)].sum(axis=1)
         if not (reach_in & reach_out).any():
             raise InfeasibleError(f"cluster {k}: no node of it can be reached from and left to "
                                   "another cluster at finite cost")
+
+
+#: Matrix entries whose median sets a matrix's cost scale; larger matrices are subsampled.
+_SCALE_SAMPLES = 1 << 20
+
+
+def _matrix_scale(D: np.ndarray, big: float) -> float:
+    """Median magnitude of the finite costs (below ``big``), from an even subsample of at most
+    about ``_SCALE_SAMPLES`` entries: it only scales the tie tolerance, and the full median of
+    a 2375-node matrix took a quarter of a 1 s run."""
+    values = D.ravel()[::max(1, D.size // _SCALE_SAMPLES)]
+    values = np.abs(values[values < big])
+    return float(np.median(values)) if values.size else 1.0
 
 
 def _centroid_distances(model: _Model) -> np.ndarray:

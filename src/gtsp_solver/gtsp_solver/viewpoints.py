@@ -144,8 +144,10 @@ def viewpoint_instance(views: ViewpointSet, *, start_m: tuple[float, float, floa
     matrix = np.asarray(cost_matrix, dtype=np.float64)
     size = coords.shape[0]
     if start is not None and matrix.shape == (n, n):
-        full = np.linalg.norm(coords[:, None] - coords[None], axis=2)
+        # only the start's row and column are Euclidean: no n x n x 3 temporary
+        full = np.empty((n + 1, n + 1))
         full[:n, :n] = matrix
+        full[n, :] = full[:, n] = np.linalg.norm(coords - coords[n], axis=1)
         matrix = full
     if matrix.shape != (size, size):
         raise GtspError(f"cost matrix is {matrix.shape}, expected ({n}, {n})"
