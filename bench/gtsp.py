@@ -7,7 +7,7 @@ Prints a table and writes JSON to bench/results/<name>.json. The full run of the
 ours and, with the peer, PyVRP at the same limit; ``--planned SEEDS`` adds the planner's own
 viewpoint clusters of the default church at those seeds (``holefill scene``, ``detect`` and
 ``plan``, cached under ``--work`` as by ``bench/plan.py``), with the scene's spawn point as
-the take-off.
+the take-off, on Euclidean costs or (``--planned-costs flown``) the flown leg lengths.
 """
 
 from __future__ import annotations
@@ -39,11 +39,12 @@ PEER_SCALE = 1000.0
 
 
 def peer_matrix(instance: GtspInstance) -> np.ndarray:
-    """The integer costs PyVRP gets: the cost matrix rounded, or the Euclidean distances of
-    the coordinates times ``PEER_SCALE``, rounded."""
-    if instance.cost_matrix is not None:
+    """The integer costs PyVRP gets: an integral cost matrix as it is; otherwise the costs
+    (the matrix, or the Euclidean distances of the coordinates) times ``PEER_SCALE``, rounded."""
+    if instance.cost_matrix is not None and instance.integral:
         return np.rint(instance.cost_matrix).astype(np.int64)
-    dist = cdist(instance.coords, instance.coords)
+    dist = (instance.cost_matrix.copy() if instance.cost_matrix is not None
+            else cdist(instance.coords, instance.coords))
     dist *= PEER_SCALE
     return np.rint(dist, out=dist).astype(np.int64)
 
@@ -111,11 +112,15 @@ def viewpoint_instance_like(m: int, size: int, seed: int) -> GtspInstance:
                         name=f"vp{m}x{size}" + ("" if seed == own_seed(m, size) else f"s{seed}"))
 
 
-def planned_instance(seed: int, work: Path | None = None) -> GtspInstance:
+def planned_instance(seed: int, work: Path | None = None, costs: str = "euclidean"
+                     ) -> GtspInstance:
     """The planner's viewpoint clusters of the default church at ``seed``: the scene and its
     detected holes from the cache of ``bench/plan.py`` under ``work`` (default its own),
-    planned with the planner's defaults once (again when the holes are newer), Euclidean,
-    with the scene's spawn point as the fixed start; named ``planSEED``."""
+    planned with the planner's defaults once (again when the holes are newer), with the
+    scene's spawn point as the fixed start; named ``planSEED``. ``costs="flown"`` takes the
+    matrix the trajectory node gives the solver (the flown collision-free leg lengths on the
+    grid of the survey cloud, with the node's defaults; edges from the take-off Euclidean)
+    and appends ``f`` to the name."""
     from plan import WORK, prepare, run_holefill
 
     work = WORK if work is None else work
@@ -126,8 +131,22 @@ def planned_instance(seed: int, work: Path | None = None) -> GtspInstance:
         run_holefill(["plan", str(holes), "--cloud", str(folder / "cloud.ply"), "-o",
                       str(areas), "--quiet"])
     spawn = json.loads((folder / "scene.json").read_text(encoding="utf-8"))["spawn"]
-    instance, _ = viewpoint_instance(load_areas(areas), start_m=tuple(spawn))
-    return dataclasses.replace(instance, name=f"plan{seed}")
+    views = load_areas(areas)
+    matrix = flown_lengths(folder / "cloud.ply", views.positions_m) if costs == "flown" else None
+    instance, _ = viewpoint_instance(views, start_m=tuple(spawn), cost_matrix=matrix)
+    return dataclasses.replace(instance, name=f"plan{seed}" + ("f" if costs == "flown" else ""))
+
+
+def flown_lengths(cloud: Path, positions_m: np.ndarray) -> np.ndarray:
+    """The trajectory node's cost matrix for ``positions_m``: flown leg lengths on the
+    occupancy grid of ``cloud``, with the node's default grid and roadmap (the defaults of
+    its ``grid`` and ``planner``)."""
+    from holefill.cloud_io import read_points
+    from holefill.occupancy import GridConfig, OccupancyGrid
+    from uav_sim_bridge.flight.path_planner import PathPlanner, PlannerConfig
+
+    grid = OccupancyGrid.from_points(read_points(cloud), GridConfig())
+    return PathPlanner(grid, PlannerConfig()).pairwise_lengths(positions_m)
 
 
 def viewpoint_cases(args: argparse.Namespace) -> list[tuple[GtspInstance, dict]]:
@@ -138,10 +157,11 @@ def viewpoint_cases(args: argparse.Namespace) -> list[tuple[GtspInstance, dict]]
               {"m": m, "cluster_size": size, "instance_seed": seed})
              for m, size in sizes for seed in viewpoint_seeds(m, size, args.instances)]
     for seed in (int(v) for v in args.planned.split(",") if v):
-        instance = planned_instance(seed, args.work and Path(args.work))
+        instance = planned_instance(seed, args.work and Path(args.work), args.planned_costs)
         sizes_of = [len(c) for c in instance.clusters if instance.start not in c]
         cases.append((instance, {"m": len(sizes_of), "cluster_size": statistics.fmean(sizes_of),
-                                 "instance_seed": seed, "planned": True}))
+                                 "instance_seed": seed, "planned": True,
+                                 "costs": args.planned_costs}))
     return cases
 
 
@@ -295,6 +315,9 @@ def main() -> int:
     parser.add_argument("--planned", default="",
                         help="comma-separated default-scene seeds whose planned viewpoint "
                              "clusters to add; implies --viewpoints (default none)")
+    parser.add_argument("--planned-costs", choices=("euclidean", "flown"), default="euclidean",
+                        help="costs of the --planned instances: Euclidean, or the flown leg "
+                             "lengths the trajectory node gives the solver (default euclidean)")
     parser.add_argument("--work", default=None,
                         help="folder of the --planned scenes, detections and plans, kept "
                              "between runs (default: bench/plan.py's)")
