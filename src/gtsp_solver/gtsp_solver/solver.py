@@ -263,8 +263,8 @@ def _prepare(instance: GtspInstance, search: str = "auto") -> _Model:
     if instance.cost_matrix is not None:
         D = instance.cost_matrix.copy()
         finite = np.isfinite(D)
-        _check_reachable(instance, clusters, finite)
         if not finite.all():
+            _check_reachable(instance, clusters, finite)
             top = float(np.abs(D[finite]).max()) if finite.any() else 1.0
             big = (top + 1.0) * (len(clusters) + 1) * 4.0
             D[~finite] = big
@@ -334,7 +334,7 @@ def _check_reachable(instance: GtspInstance, clusters: list[np.ndarray],
     """Raise when a cluster has no node with a finite edge in and out of other clusters: the
     finite edges into and out of each node, less those within its own cluster (O(n^2) once,
     not per cluster)."""
-    if len(clusters) < 2 or finite.all():
+    if len(clusters) < 2:
         return
     into = finite.sum(axis=0)
     out = finite.sum(axis=1)
