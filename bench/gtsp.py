@@ -143,10 +143,10 @@ def flown_lengths(cloud: Path, positions_m: np.ndarray) -> np.ndarray:
     its ``grid`` and ``planner``)."""
     from holefill.cloud_io import read_points
     from holefill.occupancy import GridConfig, OccupancyGrid
-    from uav_sim_bridge.flight.path_planner import PathPlanner, PlannerConfig
+    from uav_sim_bridge.flight.path_planner import pairwise_path_lengths
 
-    grid = OccupancyGrid.from_points(read_points(cloud), GridConfig())
-    return PathPlanner(grid, PlannerConfig()).pairwise_lengths(positions_m)
+    return pairwise_path_lengths(OccupancyGrid.from_points(read_points(cloud), GridConfig()),
+                                 positions_m)
 
 
 def viewpoint_cases(args: argparse.Namespace) -> list[tuple[GtspInstance, dict]]:
