@@ -1,4 +1,5 @@
-"""GTSP-LIB benchmark: our memetic solver against PyVRP (ClientGroup) at the same time limit.
+"""GTSP-LIB benchmark: our solver against PyVRP (ClientGroup) and OR-Tools routing (one
+disjunction per cluster) at the same time limit.
 
 Prints a table and writes JSON to bench/results/<name>.json. The full run of the issue is
 ``--limit 30 --seeds 3`` over all 45 instances (hours); ``--subset`` picks instances by name or
@@ -20,6 +21,7 @@ import os
 import statistics
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -52,48 +54,104 @@ def peer_matrix(instance: GtspInstance) -> np.ndarray:
 def pyvrp_solve(instance: GtspInstance, limit_s: float, seed: int,
                 matrix: np.ndarray | None = None) -> tuple[float, float]:
     """Best closed-tour cost PyVRP finds with one vehicle and one required group per cluster,
-    on ``matrix`` (default :func:`peer_matrix`), costed on the instance.
-
-    The depot is the fixed start, or else a node of the smallest cluster; when that cluster
-    has s > 1 nodes, each is tried as depot with limit / s seconds. Returns (cost, seconds),
-    cost inf when PyVRP found no feasible tour."""
+    on ``matrix`` (default :func:`peer_matrix`), costed on the instance; depots as in
+    :func:`best_over_depots`. Returns (cost, seconds), cost inf when it found no tour."""
     import pyvrp
     from pyvrp.stop import MaxRuntime
 
+    def solve_one(sub: np.ndarray, group_of: list[int], n_groups: int,
+                  limit: float) -> tuple[list[int], int] | None:
+        clients = [pyvrp.Client(location=i + 1, required=False, group=g)
+                   for i, g in enumerate(group_of)]
+        groups = [pyvrp.ClientGroup(clients=[i for i, h in enumerate(group_of) if h == g],
+                                    required=True) for g in range(n_groups)]
+        data = pyvrp.ProblemData(locations=[pyvrp.Location(0.0, 0.0) for _ in range(len(sub))],
+                                 clients=clients, depots=[pyvrp.Depot(location=0)],
+                                 vehicle_types=[pyvrp.VehicleType(num_available=1)],
+                                 distance_matrices=[sub], duration_matrices=[np.zeros_like(sub)],
+                                 groups=groups)
+        res = pyvrp.solve(data, stop=MaxRuntime(limit), seed=seed, display=False,
+                          collect_stats=False)
+        if not res.is_feasible():
+            return None
+        route = [a.idx + 1 for r in res.best.routes() for a in r if a.is_client()]
+        return [0, *route], res.best.distance()
+
+    return best_over_depots(instance, limit_s, "PyVRP", solve_one, matrix)
+
+
+#: OR-Tools takes its costs as a Python list of lists, some 36 bytes an entry (8 GB for the
+#: 15001 nodes of 150 x 100 viewpoints): above this many nodes rows record no OR-Tools run.
+ORTOOLS_MAX_NODES = 4000
+
+
+def ortools_solve(instance: GtspInstance, limit_s: float,
+                  matrix: np.ndarray | None = None) -> tuple[float, float]:
+    """Best closed-tour cost OR-Tools routing finds with one mandatory disjunction per cluster
+    (guided local search from the cheapest-arc path), on ``matrix`` (default
+    :func:`peer_matrix`), costed on the instance; depots as in :func:`best_over_depots`.
+    The search has no seed, so one run per instance stands for every seed. Returns (cost,
+    seconds), cost inf when it found no tour."""
+    from ortools.constraint_solver import pywrapcp, routing_enums_pb2
+
+    def solve_one(sub: np.ndarray, group_of: list[int], n_groups: int,
+                  limit: float) -> tuple[list[int], int] | None:
+        manager = pywrapcp.RoutingIndexManager(len(sub), 1, 0)
+        routing = pywrapcp.RoutingModel(manager)
+        routing.SetArcCostEvaluatorOfAllVehicles(routing.RegisterTransitMatrix(sub.tolist()))
+        for g in range(n_groups):
+            routing.AddDisjunction([manager.NodeToIndex(i + 1)
+                                    for i, h in enumerate(group_of) if h == g])
+        params = pywrapcp.DefaultRoutingSearchParameters()
+        params.first_solution_strategy = routing_enums_pb2.FirstSolutionStrategy.PATH_CHEAPEST_ARC
+        params.local_search_metaheuristic = (
+            routing_enums_pb2.LocalSearchMetaheuristic.GUIDED_LOCAL_SEARCH)
+        params.time_limit.FromMilliseconds(max(1, round(1000 * limit)))
+        solution = routing.SolveWithParameters(params)
+        if solution is None:
+            return None
+        positions, index = [], routing.Start(0)
+        while not routing.IsEnd(index):
+            positions.append(manager.IndexToNode(index))
+            index = solution.Value(routing.NextVar(index))
+        return positions, solution.ObjectiveValue()
+
+    return best_over_depots(instance, limit_s, "OR-Tools", solve_one, matrix)
+
+
+def best_over_depots(instance: GtspInstance, limit_s: float, peer: str,
+                     solve_one: Callable[[np.ndarray, list[int], int, float],
+                                         tuple[list[int], int] | None],
+                     matrix: np.ndarray | None = None) -> tuple[float, float]:
+    """A peer's best tour over its depots, costed on the instance: the fixed start, or else
+    each node of the smallest cluster with ``limit_s`` / its size seconds.
+
+    ``solve_one(sub, group_of, n_groups, limit)`` gets the integer costs among the depot
+    (row 0) and the other clusters' nodes, each such node's group, and returns the tour as
+    row indices from the depot with the peer's own cost of it, or None. Returns (cost,
+    seconds), cost inf when no depot gave a tour."""
     if matrix is None:
         matrix = peer_matrix(instance)
     k0 = (int(np.argmin([c.size for c in instance.clusters])) if instance.start is None
           else next(k for k, c in enumerate(instance.clusters) if instance.start in c))
-    depots = instance.clusters[k0]
     others = [k for k in range(instance.n_clusters) if k != k0]
     nodes = [int(v) for k in others for v in instance.clusters[k]]
     group_of = [g for g, k in enumerate(others) for _ in instance.clusters[k]]
+    depots = instance.clusters[k0] if instance.start is None else [instance.start]
     best = float("inf")
     t0 = time.perf_counter()
     for depot in depots:
         order = [int(depot), *nodes]
         sub = matrix[np.ix_(order, order)]
         np.fill_diagonal(sub, 0)
-        locations = [pyvrp.Location(0.0, 0.0) for _ in order]
-        clients = [pyvrp.Client(location=i + 1, required=False, group=group_of[i])
-                   for i in range(len(nodes))]
-        groups = [pyvrp.ClientGroup(clients=[i for i in range(len(nodes)) if group_of[i] == g],
-                                    required=True) for g in range(len(others))]
-        data = pyvrp.ProblemData(locations=locations, clients=clients,
-                                 depots=[pyvrp.Depot(location=0)],
-                                 vehicle_types=[pyvrp.VehicleType(num_available=1)],
-                                 distance_matrices=[sub], duration_matrices=[np.zeros_like(sub)],
-                                 groups=groups)
-        res = pyvrp.solve(data, stop=MaxRuntime(limit_s / len(depots)), seed=seed,
-                          display=False, collect_stats=False)
-        if not res.is_feasible():
+        found = solve_one(sub, group_of, len(others), limit_s / len(depots))
+        if found is None:
             continue
-        route = [order[a.idx + 1] for r in res.best.routes() for a in r if a.is_client()]
-        tour = [int(depot), *route]
+        tour = [order[i] for i in found[0]]
         instance.check_tour(tour)
         own = int(matrix[tour, np.roll(tour, -1)].sum())
-        if own != res.best.distance():
-            raise RuntimeError(f"PyVRP tour cost {own} != its distance {res.best.distance()}")
+        if own != found[1]:
+            raise RuntimeError(f"{peer} tour cost {own} != its own {found[1]}")
         best = min(best, instance.tour_cost(tour))
     return best, time.perf_counter() - t0
 
@@ -197,7 +255,8 @@ def run_viewpoints(args: argparse.Namespace) -> int:
           + f"; load average {os.getloadavg()}")
     print(f"{'instance':12s} {'reference':>10s} {'seed':>4s} {'cost':>10s} {'gap%':>7s} "
           f"{'ttb_s':>6s} {'to_ref_s':>8s} {'cpu_s':>6s}"
-          + (f" {'pyvrp':>10s} {'gap%':>7s}" if args.peer else ""))
+          + (f" {'pyvrp':>10s} {'gap%':>7s}" if args.peer else "")
+          + (f" {'ortools':>10s} {'gap%':>7s}" if args.ortools else ""))
     for instance, fields in viewpoint_cases(args):
         long_costs = []
         for s in range(args.long_runs):
@@ -212,7 +271,9 @@ def run_viewpoints(args: argparse.Namespace) -> int:
                            "long_run_costs": long_costs,
                            "best_earlier_cost": min(before) if before else None,
                            "load_avg": os.getloadavg()})
-        matrix = peer_matrix(instance) if args.peer else None
+        matrix = peer_matrix(instance) if args.peer or args.ortools else None
+        ortools = (ortools_solve(instance, args.limit, matrix)
+                   if args.ortools and instance.n_nodes <= ORTOOLS_MAX_NODES else None)
         for seed in range(args.seeds):
             cpu0 = time.process_time()
             res = solve(instance, SolverConfig(time_limit_s=args.limit, seed=seed,
@@ -234,6 +295,10 @@ def run_viewpoints(args: argparse.Namespace) -> int:
                 rows[-1].update({"pyvrp_cost": peer_cost, "pyvrp_seconds": peer_s,
                                  "pyvrp_gap_pct": 100.0 * (peer_cost / ref - 1.0)})
                 line += f" {peer_cost:10.3f} {rows[-1]['pyvrp_gap_pct']:7.3f}"
+            if args.ortools:
+                rows[-1].update(ortools_fields(ortools, ref))
+                line += (f" {ortools[0]:10.3f} {rows[-1]['ortools_gap_pct']:7.3f}" if ortools
+                         else f" {'-':>10s} {'-':>7s}")
             print(line, flush=True)
             write_partial(args.name, args, rows, references)
     summary = {"limit_s": args.limit, "workers": args.workers, "search": args.search,
@@ -262,8 +327,36 @@ def _at_reference(rows: list[dict]) -> dict:
            "mean_gap_pct": statistics.fmean(gaps), "worst_gap_pct": max(gaps)}
     if rows and "pyvrp_cost" in rows[0]:
         out["pyvrp_mean_gap_pct"] = statistics.fmean(r["pyvrp_gap_pct"] for r in rows)
-        out["runs_ours_at_or_below_pyvrp"] = sum(1 for r in rows if r["cost"] <= r["pyvrp_cost"])
+        out["runs_ours_at_or_below_pyvrp"] = sum(1 for r in rows
+                                                 if at_or_below(r["cost"], r["pyvrp_cost"]))
+    out.update(ortools_summary(rows))
     return out
+
+
+def ortools_fields(result: tuple[float, float] | None, reference: float) -> dict:
+    """A row's OR-Tools fields: its cost, seconds and gap to ``reference``, or None for
+    each when it was not run (an instance above ``ORTOOLS_MAX_NODES``)."""
+    if result is None:
+        return {"ortools_cost": None, "ortools_seconds": None, "ortools_gap_pct": None}
+    return {"ortools_cost": result[0], "ortools_seconds": result[1],
+            "ortools_gap_pct": 100.0 * (result[0] / reference - 1.0)}
+
+
+def ortools_summary(rows: list[dict]) -> dict:
+    """OR-Tools' mean gap and the runs where ours is at or below it, over the rows it ran on."""
+    ran = [r for r in rows if r.get("ortools_cost") is not None]
+    if not ran:
+        return {}
+    return {"ortools_runs": len(ran),
+            "ortools_mean_gap_pct": statistics.fmean(r["ortools_gap_pct"] for r in ran),
+            "runs_ours_at_or_below_ortools": sum(1 for r in ran
+                                                 if at_or_below(r["cost"], r["ortools_cost"]))}
+
+
+def at_or_below(cost: float, other: float) -> bool:
+    """Whether ``cost`` is at most ``other`` up to 1e-9 (relative): one tour summed from
+    another node or in another order differs in the last bits."""
+    return cost <= other * (1.0 + 1e-9)
 
 
 def machine() -> dict:
@@ -304,6 +397,10 @@ def main() -> int:
                         help="'all', 'n<=N', or comma-separated instance names")
     parser.add_argument("--peer", action=argparse.BooleanOptionalAction, default=True,
                         help="also run PyVRP at the same limit, one thread (default on)")
+    parser.add_argument("--ortools", action=argparse.BooleanOptionalAction, default=True,
+                        help="also run OR-Tools routing at the same limit, one thread, once "
+                             "per instance (it takes no seed), on instances of at most "
+                             f"{ORTOOLS_MAX_NODES} nodes (default on)")
     parser.add_argument("--to-optimum", action="store_true",
                         help="stop our runs once the best known cost is reached")
     parser.add_argument("--name", default="gtsp", help="results file bench/results/NAME.json")
@@ -354,13 +451,15 @@ def main() -> int:
     warm_up()
     rows = []
     header = (f"{'instance':12s} {'best':>9s} {'ours':>9s} {'gap%':>7s} {'ttb_s':>6s}"
-              + (f" {'pyvrp':>9s} {'gap%':>7s}" if args.peer else ""))
+              + (f" {'pyvrp':>9s} {'gap%':>7s}" if args.peer else "")
+              + (f" {'ortools':>9s} {'gap%':>7s}" if args.ortools else ""))
     print(f"limit {args.limit:g} s, seeds {args.seeds}, {len(names)} instances, "
           f"search {args.search}")
     print(header)
     for name in names:
         n, bk = best_known[name]
         instance = read_gtsp(folder / f"{name}.gtsp")
+        ortools = ortools_solve(instance, args.limit) if args.ortools else None
         for seed in range(args.seeds):
             cfg = SolverConfig(time_limit_s=args.limit, seed=seed, search=args.search,
                                target_cost=bk if args.to_optimum else None)
@@ -377,6 +476,9 @@ def main() -> int:
                 row.update({"pyvrp_cost": peer_cost, "pyvrp_seconds": peer_s,
                             "pyvrp_gap_pct": 100.0 * (peer_cost / bk - 1.0)})
                 line += f" {peer_cost:9.0f} {row['pyvrp_gap_pct']:7.3f}"
+            if ortools is not None:
+                row.update(ortools_fields(ortools, bk))
+                line += f" {ortools[0]:9.0f} {row['ortools_gap_pct']:7.3f}"
             rows.append(row)
             print(line, flush=True)
             write_partial(args.name, args, rows)
@@ -391,7 +493,8 @@ def main() -> int:
     if args.peer:
         summary["pyvrp_mean_gap_pct"] = statistics.fmean(r["pyvrp_gap_pct"] for r in rows)
         summary["runs_ours_at_or_below_pyvrp"] = sum(1 for r in rows
-                                                     if r["cost"] <= r["pyvrp_cost"])
+                                                     if at_or_below(r["cost"], r["pyvrp_cost"]))
+    summary.update(ortools_summary(rows))
     print(json.dumps(summary, indent=2))
     out = ROOT / "bench" / "results" / f"{args.name}.json"
     out.parent.mkdir(parents=True, exist_ok=True)
