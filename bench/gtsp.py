@@ -16,6 +16,7 @@ from __future__ import annotations
 import argparse
 import csv
 import dataclasses
+import itertools
 import json
 import os
 import statistics
@@ -59,17 +60,16 @@ def pyvrp_solve(instance: GtspInstance, limit_s: float, seed: int,
     import pyvrp
     from pyvrp.stop import MaxRuntime
 
-    def solve_one(sub: np.ndarray, group_of: list[int], n_groups: int,
+    def solve_one(sub: np.ndarray, groups: list[range],
                   limit: float) -> tuple[list[int], int] | None:
         clients = [pyvrp.Client(location=i + 1, required=False, group=g)
-                   for i, g in enumerate(group_of)]
-        groups = [pyvrp.ClientGroup(clients=[i for i, h in enumerate(group_of) if h == g],
-                                    required=True) for g in range(n_groups)]
+                   for g, members in enumerate(groups) for i in members]
         data = pyvrp.ProblemData(locations=[pyvrp.Location(0.0, 0.0) for _ in range(len(sub))],
                                  clients=clients, depots=[pyvrp.Depot(location=0)],
                                  vehicle_types=[pyvrp.VehicleType(num_available=1)],
                                  distance_matrices=[sub], duration_matrices=[np.zeros_like(sub)],
-                                 groups=groups)
+                                 groups=[pyvrp.ClientGroup(clients=list(members), required=True)
+                                         for members in groups])
         res = pyvrp.solve(data, stop=MaxRuntime(limit), seed=seed, display=False,
                           collect_stats=False)
         if not res.is_feasible():
@@ -94,14 +94,13 @@ def ortools_solve(instance: GtspInstance, limit_s: float,
     seconds), cost inf when it found no tour."""
     from ortools.constraint_solver import pywrapcp, routing_enums_pb2
 
-    def solve_one(sub: np.ndarray, group_of: list[int], n_groups: int,
+    def solve_one(sub: np.ndarray, groups: list[range],
                   limit: float) -> tuple[list[int], int] | None:
         manager = pywrapcp.RoutingIndexManager(len(sub), 1, 0)
         routing = pywrapcp.RoutingModel(manager)
         routing.SetArcCostEvaluatorOfAllVehicles(routing.RegisterTransitMatrix(sub.tolist()))
-        for g in range(n_groups):
-            routing.AddDisjunction([manager.NodeToIndex(i + 1)
-                                    for i, h in enumerate(group_of) if h == g])
+        for members in groups:
+            routing.AddDisjunction([manager.NodeToIndex(i + 1) for i in members])
         params = pywrapcp.DefaultRoutingSearchParameters()
         params.first_solution_strategy = routing_enums_pb2.FirstSolutionStrategy.PATH_CHEAPEST_ARC
         params.local_search_metaheuristic = (
@@ -120,14 +119,14 @@ def ortools_solve(instance: GtspInstance, limit_s: float,
 
 
 def best_over_depots(instance: GtspInstance, limit_s: float, peer: str,
-                     solve_one: Callable[[np.ndarray, list[int], int, float],
+                     solve_one: Callable[[np.ndarray, list[range], float],
                                          tuple[list[int], int] | None],
                      matrix: np.ndarray | None = None) -> tuple[float, float]:
     """A peer's best tour over its depots, costed on the instance: the fixed start, or else
     each node of the smallest cluster with ``limit_s`` / its size seconds.
 
-    ``solve_one(sub, group_of, n_groups, limit)`` gets the integer costs among the depot
-    (row 0) and the other clusters' nodes, each such node's group, and returns the tour as
+    ``solve_one(sub, groups, limit)`` gets the integer costs among the depot (row 0) and the
+    other clusters' nodes, those nodes' positions among them by cluster, and returns the tour as
     row indices from the depot with the peer's own cost of it, or None. Returns (cost,
     seconds), cost inf when no depot gave a tour."""
     if matrix is None:
@@ -136,7 +135,8 @@ def best_over_depots(instance: GtspInstance, limit_s: float, peer: str,
           else next(k for k, c in enumerate(instance.clusters) if instance.start in c))
     others = [k for k in range(instance.n_clusters) if k != k0]
     nodes = [int(v) for k in others for v in instance.clusters[k]]
-    group_of = [g for g, k in enumerate(others) for _ in instance.clusters[k]]
+    ends = np.cumsum([instance.clusters[k].size for k in others]).tolist()
+    groups = [range(a, b) for a, b in itertools.pairwise([0, *ends])]
     depots = instance.clusters[k0] if instance.start is None else [instance.start]
     best = float("inf")
     t0 = time.perf_counter()
@@ -144,7 +144,7 @@ def best_over_depots(instance: GtspInstance, limit_s: float, peer: str,
         order = [int(depot), *nodes]
         sub = matrix[np.ix_(order, order)]
         np.fill_diagonal(sub, 0)
-        found = solve_one(sub, group_of, len(others), limit_s / len(depots))
+        found = solve_one(sub, groups, limit_s / len(depots))
         if found is None:
             continue
         tour = [order[i] for i in found[0]]
