@@ -90,6 +90,9 @@ def test_five_waypoint_flight_in_the_sitl_through_the_bridge_is_recorded(
         states = ros_probe.collector("uav/state", String, STATE_QOS)
         ros_probe.publish("uav/trajectory", PathMsg, trajectory_to_path(plan.trajectory), LATCHED_QOS)
         assert bridge.wait_for_output("loaded", 30), bridge.output()
+        # take off only once the recorder's subscriptions and the streams' publishers are
+        # known: under load, discovery can take longer than the climb to the first viewpoint
+        assert ros_probe.spin_until(lambda: _recorded(ros_probe, RECORDED_STREAMS), 30), recorder.output()
         client = ros_probe.node.create_client(Trigger, "uav/start")
         assert client.wait_for_service(timeout_sec=10)
         future = client.call_async(Trigger.Request())
@@ -126,6 +129,18 @@ def test_five_waypoint_flight_in_the_sitl_through_the_bridge_is_recorded(
         assert scan.header.frame_id == "lidar" and scan.width * scan.height > 0
     for vp in VIEWPOINTS:
         assert _distance_to_polyline(np.asarray(vp, dtype=float), track) < 0.3
+
+
+RECORDED_STREAMS = ("uav/ground_truth/odometry", "uav/lidar/points", "uav/odometry")
+
+
+def _recorded(probe: RosProbe, topics: tuple[str, ...]) -> bool:
+    """Whether the probe sees, on every topic, a publisher and the recorder's subscription."""
+    return all(
+        probe.node.get_publishers_info_by_topic(topic)
+        and any(info.node_name == "scan_recorder_node" for info in probe.node.get_subscriptions_info_by_topic(topic))
+        for topic in topics
+    )
 
 
 def _distance_to_polyline(point: np.ndarray, track: np.ndarray) -> float:
