@@ -68,14 +68,17 @@ class _History:
 
 
 class DdsGraphDriver:
-    """The loop's view of a :class:`ProcessGraph`; a context manager for its rclpy node."""
+    """The loop's view of a :class:`ProcessGraph`; a context manager for its rclpy node.
+
+    A flight takes off ``start_delay_s`` after the recorder's subscriptions are seen, a margin
+    for the other nodes to match them."""
 
     def __init__(
         self,
         graph: ProcessGraph,
         recorder: Callable[[Path], NodeSpec],
         *,
-        start_delay_s: float = 2.0,
+        start_delay_s: float = 0.5,
         cost_matrix: bool = True,
         idle_s: float = 60.0,
         busy_factor: float = 4.0,
@@ -253,6 +256,19 @@ class DdsGraphDriver:
         )
         return PlanSummary(clusters, n, waypoints, planned)
 
+    def _wait_subscribed(self, name: str, timeout_s: float) -> None:
+        """Wait until this node sees node ``name``'s subscriptions (the recorder makes all of
+        them at start), so that the flight begins once the recorder is there; under load its
+        start-up can take longer than a climb to the first viewpoint."""
+        deadline = time.monotonic() + timeout_s
+        while (name, "/") not in self.node.get_node_names_and_namespaces() or not (
+            self.node.get_subscriber_names_and_types_by_node(name, "/")
+        ):
+            self.graph.check()
+            if time.monotonic() > deadline:
+                raise GraphError(f"{name} did not subscribe within {timeout_s:.0f} s; see {self.graph.log_path(name)}")
+            time.sleep(0.05)
+
     def fly(self, record_path: Path, timeout_s: float) -> Path:
         """Start the recorder, start the flight, wait until ``uav/state`` says it ended, stop recording."""
         from std_srvs.srv import Trigger
@@ -266,6 +282,7 @@ class DdsGraphDriver:
         spec = self._recorder(record_path)
         self.graph.start(spec.name, spec)
         try:
+            self._wait_subscribed(spec.name, 30.0)
             time.sleep(self._start_delay_s)
             client = self.node.create_client(Trigger, "uav/start")
             try:
