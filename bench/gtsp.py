@@ -36,13 +36,13 @@ ROOT = Path(__file__).resolve().parents[1]
 GTSPLIB = ROOT.parent / "shared" / "gtsplib"
 
 
-#: PyVRP takes integer distances: coordinates go to it in thousandths (millimetres for
-#: viewpoints in metres), and its tours are costed exactly on the instance.
+#: The peers take integer distances: coordinates go to them in thousandths (millimetres for
+#: viewpoints in metres), and their tours are costed exactly on the instance.
 PEER_SCALE = 1000.0
 
 
 def peer_matrix(instance: GtspInstance) -> np.ndarray:
-    """The integer costs PyVRP gets: an integral cost matrix as it is; otherwise the costs
+    """The integer costs the peers get: an integral cost matrix as it is; otherwise the costs
     (the matrix, or the Euclidean distances of the coordinates) times ``PEER_SCALE``, rounded."""
     if instance.cost_matrix is not None and instance.integral:
         return np.rint(instance.cost_matrix).astype(np.int64)
@@ -81,18 +81,21 @@ def pyvrp_solve(instance: GtspInstance, limit_s: float, seed: int,
 
 
 #: OR-Tools takes its costs as a Python list of lists, some 36 bytes an entry (8 GB for the
-#: 15001 nodes of 150 x 100 viewpoints): above this many nodes rows record no OR-Tools run.
+#: 15001 nodes of 150 x 100 viewpoints): above this many nodes it is not run.
 ORTOOLS_MAX_NODES = 4000
 
 
 def ortools_solve(instance: GtspInstance, limit_s: float,
-                  matrix: np.ndarray | None = None) -> tuple[float, float]:
+                  matrix: np.ndarray | None = None) -> tuple[float, float] | None:
     """Best closed-tour cost OR-Tools routing finds with one mandatory disjunction per cluster
     (guided local search from the cheapest-arc path), on ``matrix`` (default
     :func:`peer_matrix`), costed on the instance; depots as in :func:`best_over_depots`.
     The search has no seed, so one run per instance stands for every seed. Returns (cost,
-    seconds), cost inf when it found no tour."""
+    seconds), cost inf when it found no tour, or None above ``ORTOOLS_MAX_NODES`` nodes."""
     from ortools.constraint_solver import pywrapcp, routing_enums_pb2
+
+    if instance.n_nodes > ORTOOLS_MAX_NODES:
+        return None
 
     def solve_one(sub: np.ndarray, groups: list[range],
                   limit: float) -> tuple[list[int], int] | None:
@@ -272,8 +275,7 @@ def run_viewpoints(args: argparse.Namespace) -> int:
                            "best_earlier_cost": min(before) if before else None,
                            "load_avg": os.getloadavg()})
         matrix = peer_matrix(instance) if args.peer or args.ortools else None
-        ortools = (ortools_solve(instance, args.limit, matrix)
-                   if args.ortools and instance.n_nodes <= ORTOOLS_MAX_NODES else None)
+        ortools = ortools_solve(instance, args.limit, matrix) if args.ortools else None
         for seed in range(args.seeds):
             cpu0 = time.process_time()
             res = solve(instance, SolverConfig(time_limit_s=args.limit, seed=seed,
@@ -459,7 +461,8 @@ def main() -> int:
     for name in names:
         n, bk = best_known[name]
         instance = read_gtsp(folder / f"{name}.gtsp")
-        ortools = ortools_solve(instance, args.limit) if args.ortools else None
+        matrix = peer_matrix(instance) if args.peer or args.ortools else None
+        ortools = ortools_solve(instance, args.limit, matrix) if args.ortools else None
         for seed in range(args.seeds):
             cfg = SolverConfig(time_limit_s=args.limit, seed=seed, search=args.search,
                                target_cost=bk if args.to_optimum else None)
@@ -472,13 +475,14 @@ def main() -> int:
             line = (f"{name:12s} {bk:9.0f} {res.cost:9.0f} {row['gap_pct']:7.3f} "
                     f"{res.time_to_best_s:6.2f}")
             if args.peer:
-                peer_cost, peer_s = pyvrp_solve(instance, args.limit, seed)
+                peer_cost, peer_s = pyvrp_solve(instance, args.limit, seed, matrix)
                 row.update({"pyvrp_cost": peer_cost, "pyvrp_seconds": peer_s,
                             "pyvrp_gap_pct": 100.0 * (peer_cost / bk - 1.0)})
                 line += f" {peer_cost:9.0f} {row['pyvrp_gap_pct']:7.3f}"
-            if ortools is not None:
+            if args.ortools:
                 row.update(ortools_fields(ortools, bk))
-                line += f" {ortools[0]:9.0f} {row['ortools_gap_pct']:7.3f}"
+                line += (f" {ortools[0]:9.0f} {row['ortools_gap_pct']:7.3f}" if ortools
+                         else f" {'-':>9s} {'-':>7s}")
             rows.append(row)
             print(line, flush=True)
             write_partial(args.name, args, rows)
