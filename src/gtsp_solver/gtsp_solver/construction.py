@@ -6,12 +6,12 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from gtsp_solver.local_search import cheapest_insertion
+from gtsp_solver.local_search import FAST_MATH, cheapest_insertion
 
 __all__ = ["insertion_tour"]
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, fastmath=FAST_MATH)
 def insertion_tour(D, X, XM, zin, members, offsets, cluster_of, seq):  # type: ignore[no-untyped-def]
     """Tour built from the first node of cluster seq[0] by inserting the clusters seq[1:] in
     that order, each with the node and at the edge of least detour (O(m^2 s) for m clusters of

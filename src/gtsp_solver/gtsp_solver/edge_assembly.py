@@ -18,12 +18,12 @@ import numpy as np
 from numba import njit
 
 from gtsp_solver.focused_search import changed_clusters, focused_local_search
-from gtsp_solver.local_search import edge_cost, sequence_cost
+from gtsp_solver.local_search import FAST_MATH, edge_cost, sequence_cost
 
 __all__ = ["ab_cycles", "assembled_child", "assembled_local_search"]
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, fastmath=FAST_MATH)
 def _neighbours(t, cluster_of, n_clusters):  # type: ignore[no-untyped-def]
     """Each cluster's predecessor and successor in ``t`` (n_clusters x 2) and its node."""
     m = t.size
@@ -37,12 +37,12 @@ def _neighbours(t, cluster_of, n_clusters):  # type: ignore[no-untyped-def]
     return nb, node
 
 
-@njit(cache=True, nogil=True, _nrt=False)
+@njit(cache=True, nogil=True, fastmath=FAST_MATH, _nrt=False)
 def _has(nb, a, b):  # type: ignore[no-untyped-def]
     return nb[a, 0] == b or nb[a, 1] == b
 
 
-@njit(cache=True, nogil=True, _nrt=False)
+@njit(cache=True, nogil=True, fastmath=FAST_MATH, _nrt=False)
 def _drop(rem, count, a, b):  # type: ignore[no-untyped-def]
     """Remove the edge {a, b} from the remaining-edge lists."""
     for x, y in ((a, b), (b, a)):
@@ -53,7 +53,7 @@ def _drop(rem, count, a, b):  # type: ignore[no-untyped-def]
                 break
 
 
-@njit(cache=True, nogil=True, _nrt=False)
+@njit(cache=True, nogil=True, fastmath=FAST_MATH, _nrt=False)
 def _pick(rem, x, u):  # type: ignore[no-untyped-def]
     """One of x's remaining edges' other ends, by the uniform draw ``u``."""
     first = rem[x, 0]
@@ -63,7 +63,7 @@ def _pick(rem, x, u):  # type: ignore[no-untyped-def]
     return first if first >= 0 else second
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, fastmath=FAST_MATH)
 def ab_cycles(a_tour, b_tour, cluster_of, n_clusters, draws):  # type: ignore[no-untyped-def]
     """The AB-cycles of two tours over the same clusters (nodes in ``a_tour``/``b_tour``), by
     a random walk that takes edges of A and of B in turn and cuts off a cycle whenever it
@@ -152,7 +152,7 @@ def ab_cycles(a_tour, b_tour, cluster_of, n_clusters, draws):  # type: ignore[no
     return verts[:n_verts], starts[:n_cycles + 1]
 
 
-@njit(cache=True, nogil=True, _nrt=False, inline="always")
+@njit(cache=True, nogil=True, fastmath=FAST_MATH, _nrt=False, inline="always")
 def _weight(D, X, zin, node_a, node_b, p, q):  # type: ignore[no-untyped-def]
     """Cost of joining clusters p and q: the cheaper of their parents' nodes, both ways."""
     best = np.inf
@@ -164,7 +164,7 @@ def _weight(D, X, zin, node_a, node_b, p, q):  # type: ignore[no-untyped-def]
     return best
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, fastmath=FAST_MATH)
 def _label(nb, comp, size):  # type: ignore[no-untyped-def]
     """Label the cycles of the 2-regular graph ``nb``; returns how many there are."""
     n = nb.shape[0]
@@ -186,7 +186,7 @@ def _label(nb, comp, size):  # type: ignore[no-untyped-def]
     return count
 
 
-@njit(cache=True, nogil=True, _nrt=False)
+@njit(cache=True, nogil=True, fastmath=FAST_MATH, _nrt=False)
 def _replace(nb, a, old, new):  # type: ignore[no-untyped-def]
     if nb[a, 0] == old:
         nb[a, 0] = new
@@ -194,7 +194,7 @@ def _replace(nb, a, old, new):  # type: ignore[no-untyped-def]
         nb[a, 1] = new
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, fastmath=FAST_MATH)
 def assembled_child(D, X, zin, a_tour, b_tour, cluster_of, near, cycle):  # type: ignore[no-untyped-def]
     """A with the A-edges of ``cycle`` (clusters as from :func:`ab_cycles`) exchanged for its
     B-edges, its subtours joined smallest first by the cheapest 2-exchange with a cluster
@@ -281,7 +281,7 @@ def assembled_child(D, X, zin, a_tour, b_tour, cluster_of, near, cycle):  # type
     return child
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, fastmath=FAST_MATH)
 def assembled_local_search(D, X, XM, zin, a_tour, b_tour, cycle, members, offsets, cluster_of,  # type: ignore[no-untyped-def]
                            near, nearest, nbr, eps, max_or_len, radius, repick):
     """:func:`assembled_child` of ``cycle``, then

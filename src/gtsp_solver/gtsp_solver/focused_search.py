@@ -16,6 +16,7 @@ import numpy as np
 from numba import njit
 
 from gtsp_solver.local_search import (
+    FAST_MATH,
     _detour_bound,
     _positions,
     _prefix,
@@ -38,14 +39,14 @@ __all__ = ["changed_clusters", "focused_local_search", "ruined_local_search",
            "swapped_local_search"]
 
 
-@njit(cache=True, nogil=True, _nrt=False)
+@njit(cache=True, nogil=True, fastmath=FAST_MATH, _nrt=False)
 def _refresh(D, X, zin, t, cluster_of, pos, fwd, bwd):  # type: ignore[no-untyped-def]
     """Recompute positions and prefix costs after a move."""
     _positions(t, cluster_of, pos)
     _prefix(D, X, zin, t, fwd, bwd)
 
 
-@njit(cache=True, nogil=True, _nrt=False)
+@njit(cache=True, nogil=True, fastmath=FAST_MATH, _nrt=False)
 def _refresh_range(D, X, zin, t, cluster_of, pos, fwd, bwd, lo, hi):  # type: ignore[no-untyped-def]
     """:func:`_refresh` after a move that changed only t[lo..hi]: positions and prefix costs
     recomputed there and those after shifted by the change, O(hi - lo) edge costs instead of
@@ -67,13 +68,13 @@ def _refresh_range(D, X, zin, t, cluster_of, pos, fwd, bwd, lo, hi):  # type: ig
     fwd[m] = fwd[m - 1] + edge_cost(D, X, zin, t[m - 1], t[0])
 
 
-@njit(cache=True, nogil=True, _nrt=False)
+@njit(cache=True, nogil=True, fastmath=FAST_MATH, _nrt=False)
 def _mark(t, cluster_of, dirty, k):  # type: ignore[no-untyped-def]
     """Mark the cluster at position k (cyclic) for another look."""
     dirty[cluster_of[t[k % t.size]]] = True
 
 
-@njit(cache=True, nogil=True, _nrt=False)
+@njit(cache=True, nogil=True, fastmath=FAST_MATH, _nrt=False)
 def _two_opt_candidates(t, p, cluster_of, nbr, pos, min_len, ends):  # type: ignore[no-untyped-def]
     """The 2-opt moves reversing t[i+1..j], j - i >= min_len, that put the cluster at position
     p next to a neighbour cluster: written to ``ends`` (2 x 2 neighbours) as (i, j) in the
@@ -98,7 +99,7 @@ def _two_opt_candidates(t, p, cluster_of, nbr, pos, min_len, ends):  # type: ign
     return n
 
 
-@njit(cache=True, nogil=True, _nrt=False)
+@njit(cache=True, nogil=True, fastmath=FAST_MATH, _nrt=False)
 def _try_two_opt(D, X, zin, t, p, cluster_of, nbr, pos, fwd, bwd, eps, dirty, ends):  # type: ignore[no-untyped-def]
     """First improving 2-opt move with a new edge at the node of position p; applied."""
     for h in range(_two_opt_candidates(t, p, cluster_of, nbr, pos, 2, ends)):
@@ -113,7 +114,7 @@ def _try_two_opt(D, X, zin, t, p, cluster_of, nbr, pos, fwd, bwd, eps, dirty, en
     return False
 
 
-@njit(cache=True, nogil=True, _nrt=False)
+@njit(cache=True, nogil=True, fastmath=FAST_MATH, _nrt=False)
 def _try_two_opt_repick(D, X, XM, zin, t, p, members, offsets, cluster_of, nbr, pos, fwd, bwd,  # type: ignore[no-untyped-def]
                         eps, dirty, ends, work, edges, nearest):
     """Best 2-opt move with a new edge at the cluster of position p whose reversed segment
@@ -158,7 +159,7 @@ def _try_two_opt_repick(D, X, XM, zin, t, p, members, offsets, cluster_of, nbr, 
     return True
 
 
-@njit(cache=True, nogil=True, _nrt=False)
+@njit(cache=True, nogil=True, fastmath=FAST_MATH, _nrt=False)
 def _repick_detours(X, XM, zin, t, i, j, members, offsets, cluster_of, nearest, tmp):  # type: ignore[no-untyped-def]
     """A lower bound on the two detours of :func:`two_opt_repick_delta` (coordinates): each
     new end node's walk between its new tour neighbours is at least their distances to the
@@ -178,7 +179,7 @@ def _repick_detours(X, XM, zin, t, i, j, members, offsets, cluster_of, nearest, 
     return max(du, 0.0) + max(dv, 0.0)
 
 
-@njit(cache=True, nogil=True, _nrt=False)
+@njit(cache=True, nogil=True, fastmath=FAST_MATH, _nrt=False)
 def _try_insertion(D, X, XM, zin, t, c, members, offsets, cluster_of, nbr, pos, fwd, bwd, eps,  # type: ignore[no-untyped-def]
                    dirty, buf, work, edges, nearest):
     """Best move of cluster c (with its best node) next to a neighbour cluster, or its best
@@ -206,7 +207,7 @@ def _try_insertion(D, X, XM, zin, t, c, members, offsets, cluster_of, nbr, pos, 
     return True
 
 
-@njit(cache=True, nogil=True, _nrt=False)
+@njit(cache=True, nogil=True, fastmath=FAST_MATH, _nrt=False)
 def _try_or_opt(D, X, zin, t, i, length, cluster_of, nbr, pos, fwd, bwd, eps, dirty, buf):  # type: ignore[no-untyped-def]
     """Best move of the segment t[i..i+length-1] next to a neighbour cluster of either end,
     forward or reversed; applied if it gains."""
@@ -226,7 +227,7 @@ def _try_or_opt(D, X, zin, t, i, length, cluster_of, nbr, pos, fwd, bwd, eps, di
     return True
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, fastmath=FAST_MATH)
 def _workspace(t, cluster_of):  # type: ignore[no-untyped-def]
     m = t.size
     n_clusters = cluster_of.max() + 1
@@ -234,7 +235,7 @@ def _workspace(t, cluster_of):  # type: ignore[no-untyped-def]
             np.empty(m, dtype=t.dtype))
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, fastmath=FAST_MATH)
 def _window_pass(D, X, XM, zin, t, members, offsets, cluster_of, pos, eps, touched, radius,  # type: ignore[no-untyped-def]
                  dirty, work, layers, path):
     """CO restricted to the windows within ``radius`` positions of a touched cluster (one
@@ -276,7 +277,7 @@ def _window_pass(D, X, XM, zin, t, members, offsets, cluster_of, pos, eps, touch
     return gained
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, fastmath=FAST_MATH)
 def focused_local_search(D, X, XM, zin, t, members, offsets, cluster_of, nbr, eps, max_or_len,  # type: ignore[no-untyped-def]
                          dirty, radius, repick, nearest):
     """Apply the neighbourhoods around clusters marked in ``dirty`` (don't-look bits, updated
@@ -354,7 +355,7 @@ def focused_local_search(D, X, XM, zin, t, members, offsets, cluster_of, nbr, ep
         _refresh(D, X, zin, t, cluster_of, pos, fwd, bwd)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, fastmath=FAST_MATH)
 def changed_clusters(child, parent, cluster_of, n_clusters):  # type: ignore[no-untyped-def]
     """Clusters of ``child`` whose node or tour neighbours differ from ``parent``."""
     m = child.size
@@ -377,7 +378,7 @@ def changed_clusters(child, parent, cluster_of, n_clusters):  # type: ignore[no-
     return dirty
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, fastmath=FAST_MATH)
 def ruined_local_search(D, X, XM, zin, parent, members, offsets, cluster_of, order, removed,  # type: ignore[no-untyped-def]
                         near, nearest, nbr, eps, max_or_len, radius, repick):
     """:func:`gtsp_solver.local_search.ruin_recreate` of ``removed`` in ``parent``, then
@@ -391,7 +392,7 @@ def ruined_local_search(D, X, XM, zin, parent, members, offsets, cluster_of, ord
     return out, sequence_cost(D, X, zin, out)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, fastmath=FAST_MATH)
 def swapped_local_search(D, X, XM, zin, parent, a, b, members, offsets, cluster_of, nearest,  # type: ignore[no-untyped-def]
                          nbr, eps, max_or_len, radius, repick):
     """Clusters ``a`` and ``b`` of ``parent`` exchange places, the nodes within one position of

@@ -26,6 +26,7 @@ import numpy as np
 from numba import njit, uint64
 
 __all__ = [
+    "FAST_MATH",
     "best_path",
     "bounded_insertion",
     "cluster_distances",
@@ -42,8 +43,14 @@ __all__ = [
     "window_optimize",
 ]
 
+#: LLVM fast-math flags of every kernel: no NaN reaches them (the instance rejects NaN and a
+#: search makes infinite costs finite), so comparisons and min reductions vectorize. Results
+#: stay those of strict IEEE arithmetic (the same tours on 150 x 100 viewpoint runs of fixed
+#: budget); a ruin child there costs about 4% less.
+FAST_MATH = {"nnan", "nsz"}
 
-@njit(cache=True, nogil=True, _nrt=False, inline="always")
+
+@njit(cache=True, nogil=True, fastmath=FAST_MATH, _nrt=False, inline="always")
 def edge_cost(D, X, zin, i, j):  # type: ignore[no-untyped-def]
     """Cost of the edge from node i to node j; on coordinates, dummy ends and the free edge
     into ``zin`` are masked arithmetically rather than branched on."""
@@ -59,7 +66,7 @@ def edge_cost(D, X, zin, i, j):  # type: ignore[no-untyped-def]
     return np.sqrt(s) * (j != zin) * (i < n) * (j < n)
 
 
-@njit(cache=True, nogil=True, _nrt=False, inline="always")
+@njit(cache=True, nogil=True, fastmath=FAST_MATH, _nrt=False, inline="always")
 def _euclid_to_cluster(X, XM, u, lo, size, out):  # type: ignore[no-untyped-def]
     """out[k] = distance from node u to member lo + k (coordinates of the members in XM)."""
     for k in range(size):
@@ -74,7 +81,7 @@ def _euclid_to_cluster(X, XM, u, lo, size, out):  # type: ignore[no-untyped-def]
         out[k] = np.sqrt(out[k])
 
 
-@njit(cache=True, nogil=True, _nrt=False, inline="always")
+@njit(cache=True, nogil=True, fastmath=FAST_MATH, _nrt=False, inline="always")
 def costs_from(D, X, XM, zin, u, members, lo, hi, out):  # type: ignore[no-untyped-def]
     """out[k] = cost of the edge from node u to node members[lo + k], for lo + k < hi."""
     size = hi - lo
@@ -90,7 +97,7 @@ def costs_from(D, X, XM, zin, u, members, lo, hi, out):  # type: ignore[no-untyp
         _euclid_to_cluster(X, XM, u, lo, size, out)
 
 
-@njit(cache=True, nogil=True, _nrt=False, inline="always")
+@njit(cache=True, nogil=True, fastmath=FAST_MATH, _nrt=False, inline="always")
 def costs_to(D, X, XM, zin, u, members, lo, hi, out):  # type: ignore[no-untyped-def]
     """out[k] = cost of the edge from node members[lo + k] to node u, for lo + k < hi."""
     size = hi - lo
@@ -106,7 +113,7 @@ def costs_to(D, X, XM, zin, u, members, lo, hi, out):  # type: ignore[no-untyped
         _euclid_to_cluster(X, XM, u, lo, size, out)
 
 
-@njit(cache=True, nogil=True, _nrt=False)
+@njit(cache=True, nogil=True, fastmath=FAST_MATH, _nrt=False)
 def sequence_cost(D, X, zin, t):  # type: ignore[no-untyped-def]
     """Length of the closed tour through ``t``."""
     m = t.size
@@ -116,7 +123,7 @@ def sequence_cost(D, X, zin, t):  # type: ignore[no-untyped-def]
     return total
 
 
-@njit(cache=True, nogil=True, _nrt=False)
+@njit(cache=True, nogil=True, fastmath=FAST_MATH, _nrt=False)
 def _prefix(D, X, zin, t, fwd, bwd):  # type: ignore[no-untyped-def]
     """fwd[k] = cost of t[0] -> ... -> t[k], fwd[m] that of the closed tour (fwd holds m + 1);
     bwd[k] = cost of the reverse walk t[k] -> ... -> t[0]."""
@@ -129,7 +136,7 @@ def _prefix(D, X, zin, t, fwd, bwd):  # type: ignore[no-untyped-def]
     fwd[m] = fwd[m - 1] + edge_cost(D, X, zin, t[m - 1], t[0])
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, fastmath=FAST_MATH)
 def cluster_distances(D, X, zin, members, offsets):  # type: ignore[no-untyped-def]
     """m x m cheapest edge either way between every two clusters (inf on the diagonal)."""
     m = offsets.size - 1
@@ -159,13 +166,13 @@ def cluster_distances(D, X, zin, members, offsets):  # type: ignore[no-untyped-d
     return dist
 
 
-@njit(cache=True, nogil=True, _nrt=False)
+@njit(cache=True, nogil=True, fastmath=FAST_MATH, _nrt=False)
 def _positions(t, cluster_of, pos):  # type: ignore[no-untyped-def]
     for k in range(t.size):
         pos[cluster_of[t[k]]] = k
 
 
-@njit(cache=True, nogil=True, _nrt=False)
+@njit(cache=True, nogil=True, fastmath=FAST_MATH, _nrt=False)
 def _reverse(t, lo, hi):  # type: ignore[no-untyped-def]
     """Reverse t[lo..hi] in place."""
     while lo < hi:
@@ -176,7 +183,7 @@ def _reverse(t, lo, hi):  # type: ignore[no-untyped-def]
         hi -= 1
 
 
-@njit(cache=True, nogil=True, _nrt=False)
+@njit(cache=True, nogil=True, fastmath=FAST_MATH, _nrt=False)
 def _two_opt_delta(D, X, zin, t, fwd, bwd, i, j):  # type: ignore[no-untyped-def]
     """Gain of reversing t[i+1..j] (0 <= i, i + 2 <= j < m)."""
     m = t.size
@@ -184,7 +191,7 @@ def _two_opt_delta(D, X, zin, t, fwd, bwd, i, j):  # type: ignore[no-untyped-def
             + (bwd[j] - bwd[i + 1]) - (fwd[j + 1] - fwd[i]))
 
 
-@njit(cache=True, nogil=True, _nrt=False)
+@njit(cache=True, nogil=True, fastmath=FAST_MATH, _nrt=False)
 def repick_bound(D, X, zin, t, fwd, bwd, i, j):  # type: ignore[no-untyped-def]
     """A lower bound on :func:`two_opt_repick_delta` for metric costs, from the tour alone: a
     detour a -> u -> b0 is at least the edge a -> b0 (callers skip the node scans when it is
@@ -194,7 +201,7 @@ def repick_bound(D, X, zin, t, fwd, bwd, i, j):  # type: ignore[no-untyped-def]
             + bwd[j - 1] - bwd[i + 2] - (fwd[j + 1] - fwd[i]))
 
 
-@njit(cache=True, nogil=True, _nrt=False)
+@njit(cache=True, nogil=True, fastmath=FAST_MATH, _nrt=False)
 def two_opt_repick_delta(D, X, XM, zin, t, fwd, bwd, i, j, members, offsets, cluster_of, work,  # type: ignore[no-untyped-def]
                          edges):
     """Gain of reversing t[i+1..j] (0 <= i, i + 3 <= j < m) with a new node for each end of
@@ -229,7 +236,7 @@ def two_opt_repick_delta(D, X, XM, zin, t, fwd, bwd, i, j, members, offsets, clu
     return new - old, u, v
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, fastmath=FAST_MATH)
 def two_opt_pass(D, X, zin, t, cluster_of, nbr, eps):  # type: ignore[no-untyped-def]
     """2-opt (segment reversal) over neighbour-list candidate edges, first improvement, until
     no move gains; returns whether any did."""
@@ -268,7 +275,7 @@ def two_opt_pass(D, X, zin, t, cluster_of, nbr, eps):  # type: ignore[no-untyped
     return improved
 
 
-@njit(cache=True, nogil=True, _nrt=False)
+@njit(cache=True, nogil=True, fastmath=FAST_MATH, _nrt=False)
 def cheapest_by_coords(D, X, XM, zin, a, b, members, lo, hi, fa, tb, best):  # type: ignore[no-untyped-def]
     """First node of members[lo:hi] whose detour a -> v -> b minus the Euclidean edge a -> b is
     below ``best`` (``D`` None): ``(detour, v)``, or ``(best, -1)``; ``fa`` and ``tb`` hold the
@@ -337,7 +344,7 @@ def cheapest_by_coords(D, X, XM, zin, a, b, members, lo, hi, fa, tb, best):  # t
     return best, -1
 
 
-@njit(cache=True, nogil=True, _nrt=False)
+@njit(cache=True, nogil=True, fastmath=FAST_MATH, _nrt=False)
 def cheapest_insertion(D, X, XM, zin, edges, ne, members, lo, hi, fa, tb, best):  # type: ignore[no-untyped-def]
     """First (edge h, node v of members[lo:hi]) whose detour edges[0, h] -> v -> edges[1, h]
     minus that edge is below ``best``, edges in order: ``(detour, h, v)`` or ``(best, -1, -1)``.
@@ -364,7 +371,7 @@ def cheapest_insertion(D, X, XM, zin, edges, ne, members, lo, hi, fa, tb, best):
     return best, best_h, best_v
 
 
-@njit(cache=True, nogil=True, _nrt=False)
+@njit(cache=True, nogil=True, fastmath=FAST_MATH, _nrt=False)
 def nearest_member(X, XM, nearest, v, c, lo, hi, tmp):  # type: ignore[no-untyped-def]
     """Distance from real node v to the nearest node of cluster c (members[lo:hi]), from the
     cache ``nearest[v, c]`` (negative: not yet known; then scanned in the precision of ``XM``
@@ -389,7 +396,7 @@ def nearest_member(X, XM, nearest, v, c, lo, hi, tmp):  # type: ignore[no-untype
     return known
 
 
-@njit(cache=True, nogil=True, _nrt=False)
+@njit(cache=True, nogil=True, fastmath=FAST_MATH, _nrt=False)
 def _detour_bound(X, XM, zin, nearest, a, b, c, lo, hi, tmp):  # type: ignore[no-untyped-def]
     """A lower bound on the walk a -> (a node of cluster c) -> b on coordinates: the distances
     from a and from b to their nearest nodes of c (:func:`nearest_member`), zero for dummy
@@ -403,7 +410,7 @@ def _detour_bound(X, XM, zin, nearest, a, b, c, lo, hi, tmp):  # type: ignore[no
     return bound
 
 
-@njit(cache=True, nogil=True, _nrt=False)
+@njit(cache=True, nogil=True, fastmath=FAST_MATH, _nrt=False)
 def bounded_insertion(D, X, XM, zin, edges, ne, members, offsets, c, nearest, work, best):  # type: ignore[no-untyped-def]
     """:func:`cheapest_insertion` of cluster c; on coordinates with a ``nearest`` cache (see
     :func:`nearest_member`; 0 x 0: none) an edge whose detour through the nearest nodes of c
@@ -430,7 +437,7 @@ def bounded_insertion(D, X, XM, zin, edges, ne, members, offsets, c, nearest, wo
     return best, best_h, best_v
 
 
-@njit(cache=True, nogil=True, _nrt=False)
+@njit(cache=True, nogil=True, fastmath=FAST_MATH, _nrt=False)
 def best_insertion_move(D, X, XM, zin, t, c, i, members, offsets, nbr, pos, eps, work, edges,  # type: ignore[no-untyped-def]
                         nearest):
     """Best gaining GK insertion of cluster c (at t[i]) with its best node: ``(j, v)`` to put
@@ -464,7 +471,7 @@ def best_insertion_move(D, X, XM, zin, t, c, i, members, offsets, nbr, pos, eps,
     return edges[2, h], v
 
 
-@njit(cache=True, nogil=True, _nrt=False)
+@njit(cache=True, nogil=True, fastmath=FAST_MATH, _nrt=False)
 def move_node(t, i, j, v, buf):  # type: ignore[no-untyped-def]
     """Remove t[i] and put node v after t[j], in place; ``buf`` holds m."""
     m = t.size
@@ -481,7 +488,7 @@ def move_node(t, i, j, v, buf):  # type: ignore[no-untyped-def]
         t[k] = buf[k]
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, fastmath=FAST_MATH)
 def insertion_pass(D, X, XM, zin, t, members, offsets, cluster_of, nbr, eps):  # type: ignore[no-untyped-def]
     """Move each cluster, with its best node, next to a neighbour cluster or re-pick its node
     in place (GK "insertion"); in place, returns whether any move gained."""
@@ -510,7 +517,7 @@ def insertion_pass(D, X, XM, zin, t, members, offsets, cluster_of, nbr, eps):  #
     return improved
 
 
-@njit(cache=True, nogil=True, _nrt=False)
+@njit(cache=True, nogil=True, fastmath=FAST_MATH, _nrt=False)
 def best_or_opt_move(D, X, zin, t, i, length, cluster_of, nbr, pos, eps):  # type: ignore[no-untyped-def]
     """Best gaining re-insertion of segment t[i..i+length-1] next to a neighbour cluster of
     either end, forward or reversed: ``(j, reversed)`` to go after t[j], or ``(-1, False)``."""
@@ -555,7 +562,7 @@ def best_or_opt_move(D, X, zin, t, i, length, cluster_of, nbr, pos, eps):  # typ
     return best_j, best_rev
 
 
-@njit(cache=True, nogil=True, _nrt=False)
+@njit(cache=True, nogil=True, fastmath=FAST_MATH, _nrt=False)
 def move_segment(t, i, length, j, reverse, buf):  # type: ignore[no-untyped-def]
     """Move segment t[i..i+length-1] (reversed if asked) to follow t[j], in place; ``buf`` holds m."""
     m = t.size
@@ -572,7 +579,7 @@ def move_segment(t, i, length, j, reverse, buf):  # type: ignore[no-untyped-def]
                 w += 1
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, fastmath=FAST_MATH)
 def or_opt_pass(D, X, zin, t, cluster_of, nbr, eps, max_len):  # type: ignore[no-untyped-def]
     """Move segments of 2..max_len clusters next to a neighbour cluster of either end, forward
     or reversed; in place, returns whether any move gained."""
@@ -594,7 +601,7 @@ def or_opt_pass(D, X, zin, t, cluster_of, nbr, eps, max_len):  # type: ignore[no
     return improved
 
 
-@njit(cache=True, nogil=True, _nrt=False)
+@njit(cache=True, nogil=True, fastmath=FAST_MATH, _nrt=False)
 def _relax_euclid(XM, plo, phi, lo, hi, prev, cur):  # type: ignore[no-untyped-def]
     """One layer of :func:`best_path` between two clusters of real nodes with Euclidean cost:
     cur[v] = min over u of prev[u] + |u v|, by one elementwise-min loop over v per u (SIMD in
@@ -634,7 +641,7 @@ def _relax_euclid(XM, plo, phi, lo, hi, prev, cur):  # type: ignore[no-untyped-d
                 cur[vi] = np.minimum(cur[vi], pu + np.sqrt(dx * dx + dy * dy))
 
 
-@njit(cache=True, nogil=True, _nrt=False)
+@njit(cache=True, nogil=True, fastmath=FAST_MATH, _nrt=False)
 def _argmin_plus(a, b, size):  # type: ignore[no-untyped-def]
     """First k < size minimising a[k] + b[k], and that sum."""
     best = np.inf
@@ -653,7 +660,7 @@ def _argmin_plus(a, b, size):  # type: ignore[no-untyped-def]
 _BOUND_SLACK = 1e-4
 
 
-@njit(cache=True, nogil=True, _nrt=False)
+@njit(cache=True, nogil=True, fastmath=FAST_MATH, _nrt=False)
 def _prunable(X, zin, t, a, w, members, offsets, cluster_of):  # type: ignore[no-untyped-def]
     """Whether every walk through the clusters of t[a..a+w-1] costs at least the Euclidean
     distance between its ends: coordinates, and no dummy node or free edge into ``zin`` inside
@@ -668,7 +675,7 @@ def _prunable(X, zin, t, a, w, members, offsets, cluster_of):  # type: ignore[no
     return True
 
 
-@njit(cache=True, nogil=True, _nrt=False)
+@njit(cache=True, nogil=True, fastmath=FAST_MATH, _nrt=False)
 def best_path(D, X, XM, zin, t, a, w, left, right, members, offsets, cluster_of, work, layers,  # type: ignore[no-untyped-def]
               out, bound):
     """Cheapest walk left -> a node of the cluster of each of t[a..a+w-1] (cyclic, that order)
@@ -728,7 +735,7 @@ def best_path(D, X, XM, zin, t, a, w, left, right, members, offsets, cluster_of,
     return total
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, fastmath=FAST_MATH)
 def cluster_optimize(D, X, XM, zin, t, members, offsets, cluster_of):  # type: ignore[no-untyped-def]
     """Best node of every cluster for the cluster order of ``t`` (GK eq. 3); returns the new
     tour, begun at the smallest cluster.
@@ -771,7 +778,7 @@ def cluster_optimize(D, X, XM, zin, t, members, offsets, cluster_of):  # type: i
     return out
 
 
-@njit(cache=True, nogil=True, _nrt=False)
+@njit(cache=True, nogil=True, fastmath=FAST_MATH, _nrt=False)
 def window_optimize(D, X, XM, zin, t, a, w, members, offsets, cluster_of, eps, work, layers,  # type: ignore[no-untyped-def]
                     path):
     """Re-pick the nodes of t[a..a+w-1] (cyclic, w <= m - 1) for the cheapest walk between
@@ -802,7 +809,7 @@ def window_optimize(D, X, XM, zin, t, a, w, members, offsets, cluster_of, eps, w
     return True
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, fastmath=FAST_MATH)
 def local_search(D, X, XM, zin, t, members, offsets, cluster_of, nbr, eps, max_or_len):  # type: ignore[no-untyped-def]
     """Apply the neighbourhoods until none improves, CO last; returns the local optimum."""
     t = t.copy()
@@ -822,7 +829,7 @@ def local_search(D, X, XM, zin, t, members, offsets, cluster_of, nbr, eps, max_o
         return t
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, fastmath=FAST_MATH)
 def ruin_recreate(D, X, XM, zin, t, members, offsets, cluster_of, order, removed, near,  # type: ignore[no-untyped-def]
                   nearest):
     """Remove the clusters ``removed`` (at most m - 2) from the tour, then reinsert them one by
