@@ -44,9 +44,9 @@ __all__ = [
 ]
 
 #: LLVM fast-math flags of every kernel: no NaN reaches them (the instance rejects NaN and a
-#: search makes infinite costs finite), so comparisons and min reductions vectorize. Results
-#: stay those of strict IEEE arithmetic (the same tours on 150 x 100 viewpoint runs of fixed
-#: budget); a ruin child there costs about 4% less.
+#: search makes infinite costs finite), so comparisons and min reductions vectorize, and no
+#: sum is reassociated (the same tours as strict arithmetic on 150 x 100 viewpoint runs of
+#: fixed budget, a ruin child there 4-8% cheaper; docs/gtsp_solver.md, "Model").
 FAST_MATH = {"nnan", "nsz"}
 
 
