@@ -276,7 +276,7 @@ def test_search_family_follows_the_config_and_each_reaches_brute_force(
         assert result.cost == pytest.approx(optimum), (search, family)
 
 
-@pytest.mark.parametrize("anneal_fraction", [0.0, 0.45])
+@pytest.mark.parametrize("anneal_fraction", [0.0, 0.4])
 def test_large_clusters_take_the_seeded_path_and_reach_the_optimum(
         anneal_fraction: float) -> None:
     instance = _large_cluster_instance(5)
@@ -598,11 +598,12 @@ def test_ruins_take_a_share_of_the_clusters_up_to_the_cap(m: int, fraction: floa
 def test_polish_sweep_improves_a_short_run_deterministically() -> None:
     """A generation budget's polish is deterministic with one worker or two, and takes a run
     that ended above the best tour (seed 3: 31.03 before the sweep, annealing for 0.8 of the
-    budget without assembly) lower."""
+    budget without assembly and polishing for 0.2) lower."""
     instance = _large_cluster_instance(3, m=14)
     cfg = {"max_generations": 1, "population_size": 4, "seed": 3, "anneal_fraction": 0.8,
            "assembly_fraction": 0.0}
     plain = solve(instance, SolverConfig(polish_fraction=0.0, **cfg))  # type: ignore[arg-type]
+    cfg["polish_fraction"] = 0.2
     polished = solve(instance, SolverConfig(**cfg))  # type: ignore[arg-type]
     instance.check_tour(polished.tour.nodes)
     assert polished.cost < plain.cost - 1e-6
@@ -626,3 +627,87 @@ def test_coordinates_far_from_the_origin_keep_their_optimum() -> None:
     assert result.cost == pytest.approx(_optimum_over_orders(near), rel=1e-9)
     matrix = GtspInstance(clusters=near.clusters, cost_matrix=np.ones((61, 61)))
     assert _prepare(matrix).XM.dtype == np.float64
+
+
+def _hairpin_instance(half_length: int = 40) -> tuple[GtspInstance, np.ndarray]:
+    """Clusters of 6 points on two parallel rows 0.5 m apart (1 m between neighbours in a
+    row), and the tour out along one row and back along the other: each cluster faces the
+    one at the mirrored tour position."""
+    rng = np.random.default_rng(0)
+    xs = np.arange(half_length, dtype=float)
+    centres = np.concatenate([np.stack([xs, np.zeros_like(xs)], axis=1),
+                              np.stack([xs[::-1], np.full_like(xs, 0.5)], axis=1)])
+    pts = (centres[:, None, :] + rng.normal(0.0, 0.01, (centres.shape[0], 6, 2))).reshape(-1, 2)
+    instance = GtspInstance(clusters=tuple(np.arange(6 * k, 6 * k + 6)
+                                           for k in range(centres.shape[0])), coords=pts)
+    return instance, np.arange(centres.shape[0]) * 6
+
+
+def test_stretch_regions_pair_the_stretches_a_tour_passes_by_itself_far_apart() -> None:
+    """On the hairpin the closest pairs of positions face each other across the rows: the
+    regions are two stretches of 15 positions around each of 4 such pairs, the first two at
+    least 24 positions apart, none within 3 positions of another; the same from the matrix
+    of the distances."""
+    instance, t = _hairpin_instance()
+    m = t.size
+    run = _Memetic(_prepare(instance), SolverConfig())
+    regions = run.stretch_regions(t)
+    assert len(regions) == 4
+    ends = []
+    for k, region in enumerate(regions):
+        pos = np.sort(region)  # cluster k sits at tour position k
+        assert pos.size == 30
+        first, second = pos[:15], pos[15:]
+        assert np.all(np.diff(first) == 1) and np.all(np.diff(second) == 1)
+        a, b = int(first[7]), int(second[7])
+        assert a + b == m - 1  # facing across the rows
+        assert min(b - a, m - (b - a)) >= (24 if k < 2 else 16)
+        ends.append(a)
+    assert all(abs(x - y) > 3 for x, y in itertools.combinations(ends, 2))
+    matrix = GtspInstance(clusters=instance.clusters,
+                          cost_matrix=np.linalg.norm(instance.coords[:, None]
+                                                     - instance.coords[None], axis=2))
+    from_matrix = _Memetic(_prepare(matrix), SolverConfig()).stretch_regions(t)
+    assert [r.tolist() for r in from_matrix] == [r.tolist() for r in regions]
+
+
+def _ring_instance(m: int = 50) -> tuple[GtspInstance, float]:
+    """m clusters of 6 points, one on a circle of radius 10 m and five further out along its
+    ray: every tour is at least the perimeter of the polygon of the points on the circle (the
+    hull of any choice contains it), which the clusters in angular order reach."""
+    rng = np.random.default_rng(3)
+    angles = 2.0 * np.pi * np.arange(m) / m
+    radii = np.concatenate([[10.0], 10.0 + rng.random(5) * 2.0])
+    pts = np.stack([radii[None, :] * np.cos(angles)[:, None],
+                    radii[None, :] * np.sin(angles)[:, None]], axis=2).reshape(-1, 2)
+    instance = GtspInstance(clusters=tuple(np.arange(6 * k, 6 * k + 6) for k in range(m)),
+                            coords=pts)
+    return instance, m * 2.0 * 10.0 * math.sin(math.pi / m)
+
+
+def test_stretch_assembly_rebuilds_two_scrambled_stretches_to_the_optimum() -> None:
+    """Two stretches of the optimal ring tour with their clusters shuffled between them and
+    far nodes picked: the assembly over their clusters returns the optimum, deterministically
+    for a seed; from the optimum it returns the tour itself."""
+    instance, optimum = _ring_instance()
+    run = _Memetic(_prepare(instance), SolverConfig(seed=2))
+    run.focused = True
+    m = instance.n_clusters
+    rng = np.random.default_rng(5)
+    positions = np.r_[5:20, 30:45]
+    t = np.arange(m) * 6
+    t[positions] = t[rng.permutation(positions)] + rng.integers(1, 6, positions.size)
+    c = run.cost(t)
+    assert c > optimum * 1.2
+    region = instance.cluster_of[t[positions]]
+    ends = []
+    for _ in range(2):
+        run.rng = np.random.default_rng(2)
+        out_t, out_c = run.stretch_assembly(t, c, region, None)
+        instance.check_tour(out_t.tolist())
+        assert out_c == pytest.approx(run.cost(out_t))
+        ends.append(out_t.tolist())
+    assert out_c == pytest.approx(optimum)
+    assert ends[0] == ends[1]
+    same_t, same_c = run.stretch_assembly(out_t, out_c, region, None)
+    assert same_t is out_t and same_c == out_c

@@ -71,12 +71,12 @@ class SolverConfig:
     trajectory ends after ``anneal_patience`` children without gain, 0: one trajectory; a
     lineage of crossover restarts after ``lineage_patience`` trajectories without gain, 0:
     never), then ``assembly_fraction`` of edge assembly over their bests (0: none), the
-    population on what is left, and ``polish_fraction`` of swap kicks and regional walks on
-    the best tour (with ``max_generations``: one pass over the clusters; 0: none). There the
-    local search runs CO only within ``co_window`` positions of what changed (0: everywhere),
-    reinserts a ruined cluster only beside its ``ruin_near`` nearest (0: anywhere), and with
-    ``two_opt_repick`` also tries 2-opt moves that re-pick the nodes at both ends of the
-    reversed segment.
+    population on what is left, and ``polish_fraction`` of swap kicks, stretch assemblies and
+    regional walks on the best tour (with ``max_generations``: one pass over the clusters; 0:
+    none). There the local search runs CO only within ``co_window`` positions of what changed
+    (0: everywhere), reinserts a ruined cluster only beside its ``ruin_near`` nearest (0:
+    anywhere), and with ``two_opt_repick`` also tries 2-opt moves that re-pick the nodes at
+    both ends of the reversed segment.
 
     ``workers`` threads run side by side (the kernels release the GIL), each with its own
     random stream, so that a generation budget stays deterministic; ``workers=1`` is the
@@ -98,14 +98,14 @@ class SolverConfig:
     mutation: str = "ruin"
     co_window: int = 3
     ruin_near: int = 12
-    anneal_fraction: float = 0.45
-    assembly_fraction: float = 0.35
+    anneal_fraction: float = 0.4
+    assembly_fraction: float = 0.3
     anneal_temperature: float = 0.04
     anneal_patience: int = 30
     lineage_patience: int = 1
     swap_fraction: float = 0.1
     two_opt_repick: bool = True
-    polish_fraction: float = 0.2
+    polish_fraction: float = 0.3
     workers: int = 1
     search: str = "auto"
     max_generations: int | None = None
@@ -214,6 +214,21 @@ _REGION_CHILDREN = 25
 _REGION_SIZE = 15
 _REGION_RUIN = range(3, 16)
 _REGION_TEMPERATURE = 0.1
+
+#: The polish's stretch assemblies (see ``_polish``): stretches of 2 * ``_STRETCH_HALF`` + 1
+#: tour positions around the closest pairs of nodes at least ``_STRETCH_FAR`` and at least
+#: ``_STRETCH_NEAR`` positions apart (a pair within ``_STRETCH_SEP`` positions of a closer
+#: one is skipped), ``_STRETCH_PAIRS`` pairs; each pair's clusters rebuilt
+#: ``_STRETCH_STARTS`` times, each rebuild annealed over ``_STRETCH_CHILDREN`` ruins within
+#: them at ``_STRETCH_TEMPERATURE`` mean edges (evidence: docs/gtsp_solver.md, "Polish").
+_STRETCH_HALF = 7
+_STRETCH_NEAR = 2 * _STRETCH_HALF + 2
+_STRETCH_FAR = 24
+_STRETCH_SEP = 3
+_STRETCH_PAIRS = 4
+_STRETCH_STARTS = 8
+_STRETCH_CHILDREN = 40
+_STRETCH_TEMPERATURE = 0.3
 
 #: The EAX phase (see ``_assemble``): children per pair of members (one AB-cycle each), and
 #: generations without a replacement after which it ends.
@@ -603,6 +618,100 @@ class _Memetic:
                     best_t, best_c = t, c
         return best_t, best_c
 
+    def stretch_regions(self, t: np.ndarray) -> list[np.ndarray]:
+        """The clusters of up to ``_STRETCH_PAIRS`` pairs of stretches of ``t`` that pass
+        closest to each other: the two closest pairs at least ``_STRETCH_FAR`` positions apart,
+        then the closest at least ``_STRETCH_NEAR`` apart. Where a tour passes by itself, two
+        stretches can trade clusters, which no local move or single ruin does. Nearness is
+        the distance between the nodes, on a matrix the cheaper cost either way."""
+        mo = self.model
+        m = t.size
+        if m < 2 * _STRETCH_FAR:
+            return []
+        if mo.D is not None:
+            costs = mo.D[np.ix_(t, t)]
+            dist = np.minimum(costs, costs.T)
+        else:
+            P = mo.X[np.minimum(t, mo.X.shape[0] - 1)]
+            dist = np.sqrt(((P[:, None, :] - P[None, :, :]) ** 2).sum(axis=2))
+        # no pair at a cluster of one node: the start and an open tour's dummy end, whose
+        # free edges are no nearness
+        single = (np.diff(mo.offsets) == 1)[mo.cluster_of[t]]
+        dist[single] = np.inf
+        dist[:, single] = np.inf
+        i, j = np.triu_indices(m, _STRETCH_NEAR)
+        keep = (j - i) <= m - _STRETCH_NEAR
+        i, j = i[keep], j[keep]
+        closest = np.argsort(dist[i, j], kind="stable")
+        far = closest[np.minimum(j - i, m - (j - i))[closest] >= _STRETCH_FAR]
+        chosen: list[tuple[int, int]] = []
+        for ranked, wanted in ((far, _STRETCH_PAIRS // 2), (closest, _STRETCH_PAIRS)):
+            for k in ranked:
+                if len(chosen) >= wanted:
+                    break
+                a, b = int(i[k]), int(j[k])
+                if all(min(abs(a - x), m - abs(a - x)) > _STRETCH_SEP
+                       or min(abs(b - y), m - abs(b - y)) > _STRETCH_SEP for x, y in chosen):
+                    chosen.append((a, b))
+        span = np.arange(-_STRETCH_HALF, _STRETCH_HALF + 1)
+        return [np.unique(mo.cluster_of[t[np.concatenate([(a + span) % m, (b + span) % m])]])
+                for a, b in chosen]
+
+    def stretch_assembly(self, t: np.ndarray, c: float, region: np.ndarray,
+                         until: float | None) -> tuple[np.ndarray, float]:
+        """Best tour from the clusters ``region`` of ``t`` rebuilt ``_STRETCH_STARTS`` times
+        (all ruined, recreated in a random order), each rebuild annealed over ruins within the
+        region, and their ends assembled with ``t`` by EAX, whose AB-cycles then all lie in
+        the region (until ``until``); or (t, c). The search of a sub-GTSP of the region,
+        restarts and recombination included, where a walk from ``t`` stays in its basin."""
+        eps = self.model.eps
+        inside = np.zeros(self.m, dtype=bool)
+        inside[region] = True
+        near = {int(x): self.order[x][inside[self.order[x]]] for x in region}
+        temp = _STRETCH_TEMPERATURE * c / self.m
+        pop = [t]
+        costs = [c]
+        for _ in range(_STRETCH_STARTS):
+            if until is not None and time.perf_counter() >= until:
+                break
+            cur, cur_c = self.ruined_set(t, region[self.rng.permutation(region.size)])
+            best_t, best_c = cur, cur_c
+            for _ in range(_STRETCH_CHILDREN):
+                seed = int(region[self.rng.integers(0, region.size)])
+                k = min(int(self.rng.integers(_REGION_RUIN.start, _REGION_RUIN.stop)),
+                        near[seed].size)
+                child, cc = self.ruined_set(cur, near[seed][:k][self.rng.permutation(k)])
+                if cc < cur_c - eps or self.rng.random() < math.exp(-(cc - cur_c) / temp):
+                    cur, cur_c = child, cc
+                    if cur_c < best_c - eps:
+                        best_t, best_c = cur, cur_c
+            if all(abs(best_c - o) > eps for o in costs):
+                pop.append(best_t)
+                costs.append(best_c)
+        idle = 0
+        while idle < _ASSEMBLY_PATIENCE and len(pop) > 1 and not (
+                until is not None and time.perf_counter() >= until):
+            order = self.rng.permutation(len(pop))
+            replaced = 0
+            for q in range(order.size):
+                a, b = int(order[q]), int(order[(q + 1) % order.size])
+                child, cc = self.assembled(pop[a], pop[b], costs[a], until)
+                if cc < costs[a] - eps and all(abs(cc - o) > eps for o in costs):
+                    pop[a], costs[a] = child, cc
+                    replaced += 1
+            idle = 0 if replaced else idle + 1
+        k = int(np.argmin(costs))
+        return (pop[k], costs[k]) if costs[k] < c - eps else (t, c)
+
+    def ruined_set(self, p: np.ndarray, removed: np.ndarray) -> tuple[np.ndarray, float]:
+        """Like :meth:`ruined`, of the clusters ``removed``, reinserted in their order."""
+        mo = self.model
+        child, cost = ruined_local_search(
+            mo.D, mo.X, mo.XM, mo.zin, p, mo.members, mo.offsets, mo.cluster_of, self.order,
+            removed.astype(np.int64), self.config.ruin_near, mo.nearest, self.nbr, mo.eps,
+            self.or_opt_len, self.config.co_window, self.config.two_opt_repick)
+        return child, float(cost)
+
     def select(self, costs: np.ndarray) -> int:
         cand = self.rng.integers(0, costs.size, size=self.config.tournament_size)
         return int(cand[np.argmin(costs[cand])])
@@ -838,15 +947,29 @@ def _polish(workers: _Workers, t: np.ndarray, c: float, until: float | None, tar
             t0: float, trace: list[tuple[float, float]]) -> tuple[np.ndarray, float]:
     """Endgame on the best tour (large clusters), which a run often leaves at a deep local
     optimum a few clusters off the best known, where no single ruin leads down: a pass of swap
-    kicks (``_swap_sweep``), then regional annealed walks (``region_walk``) centred on the
-    clusters in a random order, each from the best tour so far, taken if it gains. Until
-    ``until`` (a perf_counter time) or ``target``, each worker walking on its own and sharing
-    the best tour; without ``until`` one pass over the clusters in rounds of one walk per
-    worker, so that a generation budget stays deterministic."""
+    kicks (``_swap_sweep``), stretch assemblies (``stretch_assembly``) over the pairs of
+    stretches that pass closest (``stretch_regions``), then regional annealed walks
+    (``region_walk``) centred on the clusters in a random order, each step from the best tour
+    so far, taken if it gains. Until ``until`` (a perf_counter time) or ``target``, each
+    worker on its own and sharing the best tour; without ``until`` in rounds of one step per
+    worker (one pass over the clusters of walks), so that a generation budget stays
+    deterministic."""
     run = workers.runs[0]
     if run.m < 5:
         return t, c
     t, c = _swap_sweep(workers, t, c, until, target, t0, trace)
+
+    def stretch(r: _Memetic, t: np.ndarray, c: float, region: np.ndarray
+                ) -> tuple[np.ndarray, float]:
+        return r.stretch_assembly(t, c, region, until)
+
+    regions = run.stretch_regions(t)
+    if until is None:
+        t, c = _in_rounds(workers, stretch, regions, t, c, target, t0, trace)
+    else:
+        shared = iter(regions)
+        t, c = _side_by_side(workers, stretch, lambda r: shared, t, c, until, target, t0,
+                             trace)
 
     def walk(r: _Memetic, t: np.ndarray, c: float, centre: int) -> tuple[np.ndarray, float]:
         return r.region_walk(t, c, centre, until)
