@@ -548,11 +548,16 @@ class _Memetic:
         if not self.focused:
             child = self.improve(self.recreate(p, seed, k), p)
             return child, self.cost(child)
+        return self.ruined_set(p, self._removed(seed, k))
+
+    def ruined_set(self, p: np.ndarray, removed: np.ndarray) -> tuple[np.ndarray, float]:
+        """The focused :meth:`ruined` of the clusters ``removed``, reinserted in their order,
+        in one kernel call."""
         mo = self.model
         child, cost = ruined_local_search(
             mo.D, mo.X, mo.XM, mo.zin, p, mo.members, mo.offsets, mo.cluster_of, self.order,
-            self._removed(seed, k), self.config.ruin_near, mo.nearest, self.nbr, mo.eps, self.or_opt_len,
-            self.config.co_window, self.config.two_opt_repick)
+            np.asarray(removed, dtype=np.int64), self.config.ruin_near, mo.nearest, self.nbr, mo.eps,
+            self.or_opt_len, self.config.co_window, self.config.two_opt_repick)
         return child, float(cost)
 
     def swapped(self, p: np.ndarray, a: int, b: int) -> tuple[np.ndarray, float]:
@@ -702,15 +707,6 @@ class _Memetic:
             idle = 0 if replaced else idle + 1
         k = int(np.argmin(costs))
         return (pop[k], costs[k]) if costs[k] < c - eps else (t, c)
-
-    def ruined_set(self, p: np.ndarray, removed: np.ndarray) -> tuple[np.ndarray, float]:
-        """Like :meth:`ruined`, of the clusters ``removed``, reinserted in their order."""
-        mo = self.model
-        child, cost = ruined_local_search(
-            mo.D, mo.X, mo.XM, mo.zin, p, mo.members, mo.offsets, mo.cluster_of, self.order,
-            removed.astype(np.int64), self.config.ruin_near, mo.nearest, self.nbr, mo.eps,
-            self.or_opt_len, self.config.co_window, self.config.two_opt_repick)
-        return child, float(cost)
 
     def select(self, costs: np.ndarray) -> int:
         cand = self.rng.integers(0, costs.size, size=self.config.tournament_size)
