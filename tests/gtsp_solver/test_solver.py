@@ -711,3 +711,28 @@ def test_stretch_assembly_rebuilds_two_scrambled_stretches_to_the_optimum() -> N
     assert ends[0] == ends[1]
     same_t, same_c = run.stretch_assembly(out_t, out_c, region, None)
     assert same_t is out_t and same_c == out_c
+
+
+def test_polish_with_stretch_regions_is_deterministic_in_rounds() -> None:
+    """A generation budget's polish on a tour long enough for stretch assemblies (the
+    scrambled ring) ends at the optimum, at the same tour with one worker or two."""
+    instance, optimum = _ring_instance()
+    rng = np.random.default_rng(5)
+    positions = np.r_[5:20, 30:45]
+    t = np.arange(instance.n_clusters) * 6
+    t[positions] = t[rng.permutation(positions)] + rng.integers(1, 6, positions.size)
+    ends = []
+    for width in (1, 1, 2, 2):
+        run = _Memetic(_prepare(instance), SolverConfig(seed=4, workers=width))
+        run.focused = True
+        assert len(run.stretch_regions(t)) == 4
+        c = run.cost(t)
+        with ThreadPoolExecutor(max_workers=width) as pool:
+            workers = _Workers(run, pool) if width > 1 else _Workers(run)
+            for r in workers.runs:
+                r.focused = True
+            out_t, out_c = _polish(workers, t, c, None, -math.inf, 0.0, [])
+        instance.check_tour(out_t.tolist())
+        assert out_c == pytest.approx(optimum)
+        ends.append(out_t.tolist())
+    assert ends[0] == ends[1] and ends[2] == ends[3]

@@ -628,7 +628,8 @@ class _Memetic:
         closest to each other: the two closest pairs at least ``_STRETCH_FAR`` positions apart,
         then the closest at least ``_STRETCH_NEAR`` apart. Where a tour passes by itself, two
         stretches can trade clusters, which no local move or single ruin does. Nearness is
-        the distance between the nodes, on a matrix the cheaper cost either way."""
+        the distance between the nodes (ranked by its square), on a matrix the cheaper cost
+        either way."""
         mo = self.model
         m = t.size
         if m < 2 * _STRETCH_FAR:
@@ -637,8 +638,11 @@ class _Memetic:
             costs = mo.D[np.ix_(t, t)]
             dist = np.minimum(costs, costs.T)
         else:
+            # squared distances by the Gram matrix: the ranking needs no root, and no m x m x
+            # dimensions temporary
             P = mo.X[np.minimum(t, mo.X.shape[0] - 1)]
-            dist = np.sqrt(((P[:, None, :] - P[None, :, :]) ** 2).sum(axis=2))
+            sq = (P * P).sum(axis=1)
+            dist = sq[:, None] + sq[None, :] - 2.0 * (P @ P.T)
         # no pair at a cluster of one node: the start and an open tour's dummy end, whose
         # free edges are no nearness
         single = (np.diff(mo.offsets) == 1)[mo.cluster_of[t]]
