@@ -220,14 +220,17 @@ _REGION_TEMPERATURE = 0.1
 #: ``_STRETCH_NEAR`` positions apart (a pair within ``_STRETCH_SEP`` positions of a closer
 #: one is skipped), ``_STRETCH_PAIRS`` pairs; each pair's clusters rebuilt
 #: ``_STRETCH_STARTS`` times, each rebuild annealed over ``_STRETCH_CHILDREN`` ruins within
-#: them at ``_STRETCH_TEMPERATURE`` mean edges (evidence: docs/gtsp_solver.md, "Polish").
+#: them at ``_STRETCH_TEMPERATURE`` mean edges, the ends assembled until
+#: ``_STRETCH_PATIENCE`` generations pass without a replacement: many short rebuilds give the
+#: assembly more to combine (evidence: docs/gtsp_solver.md, "Polish").
 _STRETCH_HALF = 7
 _STRETCH_NEAR = 2 * _STRETCH_HALF + 2
 _STRETCH_FAR = 24
 _STRETCH_SEP = 3
 _STRETCH_PAIRS = 4
-_STRETCH_STARTS = 8
-_STRETCH_CHILDREN = 40
+_STRETCH_STARTS = 12
+_STRETCH_CHILDREN = 15
+_STRETCH_PATIENCE = 2
 _STRETCH_TEMPERATURE = 0.3
 
 #: The EAX phase (see ``_assemble``): children per pair of members (one AB-cycle each), and
@@ -671,8 +674,9 @@ class _Memetic:
         """Best tour from the clusters ``region`` of ``t`` rebuilt ``_STRETCH_STARTS`` times
         (all ruined, recreated in a random order), each rebuild annealed over ruins within the
         region, and their ends assembled with ``t`` by EAX, whose AB-cycles then all lie in
-        the region (until ``until``); or (t, c). The search of a sub-GTSP of the region,
-        restarts and recombination included, where a walk from ``t`` stays in its basin."""
+        the region, until ``_STRETCH_PATIENCE`` generations without a replacement or
+        ``until``; or (t, c). The search of a sub-GTSP of the region, restarts and
+        recombination included, where a walk from ``t`` stays in its basin."""
         eps = self.model.eps
         inside = np.zeros(self.m, dtype=bool)
         inside[region] = True
@@ -698,7 +702,7 @@ class _Memetic:
                 pop.append(best_t)
                 costs.append(best_c)
         idle = 0
-        while idle < _ASSEMBLY_PATIENCE and len(pop) > 1 and not (
+        while idle < _STRETCH_PATIENCE and len(pop) > 1 and not (
                 until is not None and time.perf_counter() >= until):
             order = self.rng.permutation(len(pop))
             replaced = 0
