@@ -685,6 +685,16 @@ def _ring_instance(m: int = 50) -> tuple[GtspInstance, float]:
     return instance, m * 2.0 * 10.0 * math.sin(math.pi / m)
 
 
+def _scrambled_ring_tour(instance: GtspInstance) -> tuple[np.ndarray, np.ndarray]:
+    """The ring's optimal tour with the clusters of positions 5-19 and 30-44 shuffled
+    between them and far nodes picked there, and those positions."""
+    rng = np.random.default_rng(5)
+    positions = np.r_[5:20, 30:45]
+    t = np.arange(instance.n_clusters) * 6
+    t[positions] = t[rng.permutation(positions)] + rng.integers(1, 6, positions.size)
+    return t, positions
+
+
 def test_stretch_assembly_rebuilds_two_scrambled_stretches_to_the_optimum() -> None:
     """Two stretches of the optimal ring tour with their clusters shuffled between them and
     far nodes picked: the assembly over their clusters returns the optimum, deterministically
@@ -692,11 +702,7 @@ def test_stretch_assembly_rebuilds_two_scrambled_stretches_to_the_optimum() -> N
     instance, optimum = _ring_instance()
     run = _Memetic(_prepare(instance), SolverConfig(seed=2))
     run.focused = True
-    m = instance.n_clusters
-    rng = np.random.default_rng(5)
-    positions = np.r_[5:20, 30:45]
-    t = np.arange(m) * 6
-    t[positions] = t[rng.permutation(positions)] + rng.integers(1, 6, positions.size)
+    t, positions = _scrambled_ring_tour(instance)
     c = run.cost(t)
     assert c > optimum * 1.2
     region = instance.cluster_of[t[positions]]
@@ -717,10 +723,7 @@ def test_polish_with_stretch_regions_is_deterministic_in_rounds() -> None:
     """A generation budget's polish on a tour long enough for stretch assemblies (the
     scrambled ring) ends at the optimum, at the same tour with one worker or two."""
     instance, optimum = _ring_instance()
-    rng = np.random.default_rng(5)
-    positions = np.r_[5:20, 30:45]
-    t = np.arange(instance.n_clusters) * 6
-    t[positions] = t[rng.permutation(positions)] + rng.integers(1, 6, positions.size)
+    t, _ = _scrambled_ring_tour(instance)
     ends = []
     for width in (1, 1, 2, 2):
         run = _Memetic(_prepare(instance), SolverConfig(seed=4, workers=width))

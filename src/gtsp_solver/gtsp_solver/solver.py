@@ -709,7 +709,7 @@ class _Memetic:
             for q in range(order.size):
                 a, b = int(order[q]), int(order[(q + 1) % order.size])
                 child, cc = self.assembled(pop[a], pop[b], costs[a], until)
-                if cc < costs[a] - eps and all(abs(cc - o) > eps for o in costs):
+                if _replaces(cc, costs[a], costs, eps):
                     pop[a], costs[a] = child, cc
                     replaced += 1
             idle = 0 if replaced else idle + 1
@@ -824,6 +824,12 @@ def _anneal(run: _Memetic, t: np.ndarray | None, t0: float, budget: int | None,
                 trace.append((time.perf_counter() - t0, best_c))
 
 
+def _replaces(cost: float, own: float, costs: list[float], eps: float) -> bool:
+    """Whether an assembly child of ``cost`` replaces the member of cost ``own``: cheaper, and
+    of no member's cost, so that the members stay distinct."""
+    return cost < own - eps and all(abs(cost - o) > eps for o in costs)
+
+
 def _assemble(workers: _Workers, pop: list[np.ndarray], until: float | None,
               generations: int | None, target: float, t0: float,
               trace: list[tuple[float, float]]) -> tuple[list[np.ndarray], list[float]]:
@@ -857,7 +863,7 @@ def _assemble(workers: _Workers, pop: list[np.ndarray], until: float | None,
         replaced = 0
         for outcome in workers.each(children):
             for i, child, c in outcome:
-                if c < costs[i] - eps and all(abs(c - o) > eps for o in costs):
+                if _replaces(c, costs[i], costs, eps):
                     pop[i], costs[i] = child, c
                     replaced += 1
         done += 1
